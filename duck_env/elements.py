@@ -1,0 +1,141 @@
+"""The vehicle's hydrodynamic elements: config geometry -> :class:`~duck_env.hydro.HydroTables`.
+
+Body frames (see :mod:`duck_env.model`): the hull's x is its axis; a shaft's body frame
+has its origin at the hinge with the rod along -z; a fin's frame has x along the chord
+(hinge to free edge), y along the plate normal and z along the span, origin at
+mid-span on the hinge line.
+
+Per element (Morison, coefficients from :mod:`duck_env.config`):
+
+* hull: axial drag ½ρC_Dx·πD²/4, cross-flow drag ½ρC_Dc·D·L spread over four
+  Gauss-Legendre stations; axial added mass k1·ρV, cross-flow strip added mass
+  C_a·ρπD²/4 per unit length (giving pitch/yaw added inertia C_a·ρV·L²/12); buoyancy
+  ρgV at the centre of buoyancy.
+* shaft: cross-flow drag and added mass (C_a = 1) of a circular rod; buoyancy.
+* fin: normal drag ½ρC_D·c·s at a 2 × 2 Gauss grid (exact for a plate turning about
+  its hinge or about the shaft pivot), strip added mass ρπc²/4 per span at mid-chord
+  plus rotational ρπc⁴/128 per span about mid-chord (together 9ρπc⁴/128 about the
+  hinge); buoyancy of its own volume.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from duck_env.config import DuckConfig
+from duck_env.hydro import (
+    GAUSS2_NODES,
+    GAUSS2_WEIGHTS,
+    HydroTables,
+    point_added_mass,
+    rotational_added_inertia,
+    strip_added_mass,
+)
+from duck_env.model import ModelIndex
+
+EX, EY, EZ = np.eye(3)
+
+
+def _gauss4() -> tuple[np.ndarray, np.ndarray]:
+    """Four-point Gauss-Legendre nodes on [-½, ½] and weights summing to 1."""
+    nodes, weights = np.polynomial.legendre.leggauss(4)
+    return nodes / 2, weights / 2
+
+
+def _hull_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
+    hull, rho = cfg.hull, cfg.rho
+    length, diam = hull.length, hull.diameter
+    nodes, weights = _gauss4()
+    pos = np.stack([nodes * length, np.zeros(4), np.zeros(4)], 1)
+    k_axial = 0.5 * rho * hull.drag_coefficient_axial * math.pi * diam**2 / 4
+    k_cross = 0.5 * rho * hull.drag_coefficient_cross * diam * length
+    k = np.stack([k_axial * weights, k_cross * weights, k_cross * weights], 1)
+    strip_pos = np.stack([(GAUSS2_NODES - 0.5) * length, np.zeros(2), np.zeros(2)], 1)
+    m_cross = hull.added_mass_coefficient_cross * rho * math.pi * diam**2 / 4
+    added = (
+        point_added_mass(np.zeros(3), EX, hull.added_mass_coefficient_axial * rho * hull.volume)
+        + strip_added_mass(strip_pos, GAUSS2_WEIGHTS * length, EY, m_cross)
+        + strip_added_mass(strip_pos, GAUSS2_WEIGHTS * length, EZ, m_cross)
+    )
+    buoy = [(np.array([0.0, 0.0, hull.buoyancy_offset]), rho * cfg.gravity * hull.volume)]
+    return [(pos, k)], added, buoy
+
+
+def _shaft_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
+    mech, rho = cfg.mechanism, cfg.rho
+    length, diam = mech.shaft_length, mech.shaft_diameter
+    pos = np.stack([np.zeros(2), np.zeros(2), -GAUSS2_NODES * length], 1)
+    k_cross = 0.5 * rho * mech.shaft_drag_coefficient * diam * length * GAUSS2_WEIGHTS
+    k = np.stack([k_cross, k_cross, np.zeros(2)], 1)
+    m_cross = rho * math.pi * diam**2 / 4
+    added = strip_added_mass(pos, GAUSS2_WEIGHTS * length, EX, m_cross) + strip_added_mass(
+        pos, GAUSS2_WEIGHTS * length, EY, m_cross
+    )
+    buoy = [(np.array([0.0, 0.0, -length / 2]), rho * cfg.gravity * cfg.shaft_volume)]
+    return [(pos, k)], added, buoy
+
+
+def _fin_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
+    mech, rho = cfg.mechanism, cfg.rho
+    chord, span = mech.fin_chord, mech.fin_span
+    xs, zs = np.meshgrid(GAUSS2_NODES * chord, (GAUSS2_NODES - 0.5) * span, indexing="ij")
+    pos = np.stack([xs.ravel(), np.zeros(4), zs.ravel()], 1)
+    k_normal = 0.5 * rho * mech.fin_drag_coefficient * chord * span / 4
+    k = np.zeros((4, 3))
+    k[:, 1] = k_normal
+    strip_pos = np.stack([np.full(2, chord / 2), np.zeros(2), (GAUSS2_NODES - 0.5) * span], 1)
+    c_a = mech.fin_added_mass_coefficient
+    added = strip_added_mass(
+        strip_pos, GAUSS2_WEIGHTS * span, EY, c_a * rho * math.pi * chord**2 / 4
+    ) + rotational_added_inertia(EZ, c_a * rho * math.pi * chord**4 / 128 * span)
+    buoy = [(np.array([chord / 2, 0.0, 0.0]), rho * cfg.gravity * cfg.fin_volume)]
+    return [(pos, k)], added, buoy
+
+
+def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex) -> HydroTables:
+    """Assemble the static hydrodynamic tables of every element of the compiled model."""
+    bodies = [(index.hull_body, _hull_element(cfg))]
+    for side in range(2):
+        bodies.append((int(index.shaft_bodies[side]), _shaft_element(cfg)))
+        bodies.append((int(index.fin_a_bodies[side]), _fin_element(cfg)))
+        bodies.append((int(index.fin_b_bodies[side]), _fin_element(cfg)))
+
+    body_ids = np.array([b for b, _ in bodies])
+    dof_mask = np.zeros((len(bodies), model.nv))
+    for i, body in enumerate(body_ids):
+        chain = body
+        while chain > 0:  # the body and its ancestors, up to the world
+            dof_mask[i, model.dof_bodyid == chain] = 1.0
+            chain = model.body_parentid[chain]
+
+    point_body, point_pos, point_k, buoy_body, buoy_pos, buoy_force, added = ([] for _ in range(7))
+    for i, (_, (drag, mass, buoy)) in enumerate(bodies):
+        for pos, k in drag:
+            point_body += [i] * len(pos)
+            point_pos.append(pos)
+            point_k.append(k)
+        for pos, force in buoy:
+            buoy_body.append(i)
+            buoy_pos.append(pos)
+            buoy_force.append(force)
+        added.append(mass)
+    point_body = np.array(point_body)
+    buoy_body = np.array(buoy_body)
+    select = np.arange(len(bodies))[:, None]
+    return HydroTables(
+        body_ids=body_ids,
+        root_ids=model.body_rootid[body_ids],
+        dof_mask=dof_mask,
+        point_body=point_body,
+        point_pos=np.concatenate(point_pos),
+        point_k=np.concatenate(point_k),
+        point_select=(select == point_body[None]).astype(float),
+        buoy_body=buoy_body,
+        buoy_pos=np.array(buoy_pos),
+        buoy_force=np.array(buoy_force),
+        buoy_select=(select == buoy_body[None]).astype(float),
+        added_mass=np.array(added),
+    )

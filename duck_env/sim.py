@@ -1,0 +1,128 @@
+"""One physics substep of the vehicle: kinematics -> hydrodynamics -> integration.
+
+This is the only code that steps the simulation; the env, scripts and tests call it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from duck_env import hydro
+from duck_env.config import DuckConfig
+from duck_env.elements import build_hydro_tables
+from duck_env.model import ModelIndex, build_model
+
+# A generalized velocity this large (m/s or rad/s) means the integration has blown up.
+DIVERGENCE_SPEED = 1e3
+
+
+class SimulationDiverged(RuntimeError):
+    """The state became non-finite or absurdly fast; the simulation cannot continue."""
+
+
+@dataclass
+class HydroState:
+    """Hydrodynamic quantities of the last substep, per hydro body, in body axes.
+
+    Wrenches are ``[torque about body origin (N·m), force (N)]``.
+    """
+
+    jacobians: np.ndarray  # (B, nv, 6)
+    drag: np.ndarray  # (B, 6)
+    buoyancy: np.ndarray  # (B, 6)
+    added_mass_bias: np.ndarray  # (B, 6) velocity-product part of the added-mass wrench
+
+    def added_mass(self, qacc: np.ndarray, tables: hydro.HydroTables) -> np.ndarray:
+        """Added-mass reaction wrenches (B, 6) for the accelerations ``qacc`` of that step."""
+        return hydro.added_mass_wrenches(self.jacobians, qacc, self.added_mass_bias, tables)
+
+
+class DuckSim:
+    """MuJoCo model and data of one vehicle, stepped with Morison hydrodynamics.
+
+    Args:
+        config: the vehicle; defaults to :class:`DuckConfig()`.
+        hydrodynamics: ``False`` skips all water forces (plain ``mj_step``), for
+            benchmarks and comparisons.
+    """
+
+    def __init__(self, config: DuckConfig | None = None, *, hydrodynamics: bool = True):
+        self.config = config if config is not None else DuckConfig()
+        self.model, self.index = build_model(self.config)
+        self.data = mujoco.MjData(self.model)
+        self.tables = build_hydro_tables(self.config, self.model, self.index)
+        self.hydrodynamics = hydrodynamics
+        # Dense (row, col) of each stored entry of MuJoCo's CSR inertia matrix data.M.
+        self._m_rows = np.repeat(np.arange(self.model.nv), self.model.M_rownnz)
+        self._m_cols = self.model.M_colind.copy()
+        self.last_hydro: HydroState | None = None
+        self.reset()
+
+    def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
+        """Reset to the rest pose (fins at the buffer block) or to the given state."""
+        mujoco.mj_resetData(self.model, self.data)
+        if qpos is None:
+            qpos = self.rest_qpos()
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = 0.0 if qvel is None else qvel
+        mujoco.mj_forward(self.model, self.data)
+        self.last_hydro = None
+
+    def rest_qpos(self) -> np.ndarray:
+        """Generalized position at rest: hull at the origin, shafts vertical, fins folded."""
+        qpos = self.model.qpos0.copy()
+        angle = self.config.stops.buffer_angle
+        if self.config.fin_mode == "locked_open":
+            angle = self.config.stops.open_angle
+        qpos[self.index.fin_a_qpos] = angle
+        qpos[self.index.fin_b_qpos] = angle
+        return qpos
+
+    def step(self) -> None:
+        """Advance one physics time step (``config.timestep`` s).
+
+        Raises:
+            SimulationDiverged: if the state is no longer finite and bounded.
+        """
+        model, data = self.model, self.data
+        mujoco.mj_step1(model, data)
+        if self.hydrodynamics:
+            self._apply_hydrodynamics()
+        mujoco.mj_step2(model, data)
+        if not self.state_is_sane():
+            raise SimulationDiverged(
+                f"simulation diverged at t = {data.time:.4f} s "
+                f"(max |qvel| = {np.nanmax(np.abs(data.qvel)):.3g})"
+            )
+
+    def _apply_hydrodynamics(self) -> None:
+        model, data, tables = self.model, self.data, self.tables
+        xpos = data.xpos[tables.body_ids]
+        xmat = data.xmat[tables.body_ids].reshape(-1, 3, 3)
+        ref = data.subtree_com[tables.root_ids]
+        jac = hydro.body_jacobians(xpos, xmat, ref, data.cdof, tables.dof_mask)
+        twists = np.einsum("bni,n->bi", jac, data.qvel)
+        bias_com = tables.dof_mask @ (data.cdof_dot * data.qvel[:, None])
+        bias_accel = hydro.spatial_to_body(bias_com, xmat, xpos - ref)
+        _, drag = hydro.drag_point_forces(twists, tables)
+        buoyancy = hydro.buoyancy_wrenches(xmat, tables)
+        am_bias = hydro.added_mass_bias(twists, bias_accel, tables)
+        data.qfrc_applied[:] = hydro.generalized_force(jac, drag + buoyancy + am_bias)
+        # Implicit added mass: fold it into the inertia matrix, then refactor.
+        data.M[:] += hydro.generalized_added_mass(jac, tables)[self._m_rows, self._m_cols]
+        mujoco.mj_factorM(model, data)
+        self.last_hydro = HydroState(
+            jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias
+        )
+
+    def state_is_sane(self) -> bool:
+        """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""
+        qvel = self.data.qvel
+        return bool(
+            np.isfinite(self.data.qpos).all()
+            and np.isfinite(qvel).all()
+            and np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED
+        )
