@@ -124,13 +124,18 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
         added.append(mass)
     point_body = np.array(point_body)
     buoy_body = np.array(buoy_body)
+    point_pos = np.concatenate(point_pos)
+    skew = np.cross(point_pos[:, None, :], np.eye(3)[None])  # [p]x e_j, column j
+    point_map = np.concatenate([skew.transpose(0, 2, 1) * -1.0, np.broadcast_to(np.eye(3),
+                               skew.shape)], axis=2)
     select = np.arange(len(bodies))[:, None]
     return HydroTables(
         body_ids=body_ids,
         root_ids=model.body_rootid[body_ids],
         dof_mask=dof_mask,
         point_body=point_body,
-        point_pos=np.concatenate(point_pos),
+        point_pos=point_pos,
+        point_map=point_map,
         point_k=np.concatenate(point_k),
         point_select=(select == point_body[None]).astype(float),
         buoy_body=buoy_body,

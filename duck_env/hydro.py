@@ -53,6 +53,7 @@ class HydroTables:
     point_pos: np.ndarray  # (P, 3) body-frame position (m)
     point_k: np.ndarray  # (P, 3) per-axis drag coefficient ½ρC_D·A (kg/m)
     point_select: np.ndarray  # (B, P) 1.0 where the point belongs to the body
+    point_map: np.ndarray  # (P, 3, 6) body twist -> point velocity, [-[p]x, I]
     buoy_body: np.ndarray  # (Q,) index into body_ids
     buoy_pos: np.ndarray  # (Q, 3) body-frame centre of buoyancy (m)
     buoy_force: np.ndarray  # (Q,) ρ g V (N), along world +z
@@ -143,17 +144,25 @@ def added_mass_bias(twists: np.ndarray, bias_accel: np.ndarray, tables: HydroTab
 
 def drag_point_forces(
     twists: np.ndarray, tables: HydroTables
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Morison drag at every drag point: ``F_i = -k_i v_i |v_i|`` on body axes.
 
     Args: ``twists`` (..., B, 6) body-frame twists. Returns the point forces (..., P, 3)
-    in body axes (N) and the resulting body wrenches (..., B, 6) about the body origins.
+    in body axes (N), the resulting body wrenches (..., B, 6) about the body origins, and
+    the drag's damping matrices (..., B, 6, 6) ``-∂w/∂ξ = Σ_p G_pᵀ diag(2 k |v|) G_p``.
     """
     omega = twists[..., tables.point_body, :3]
     vel = twists[..., tables.point_body, 3:] + np.cross(omega, tables.point_pos)
-    force = -tables.point_k * vel * np.abs(vel)
+    speed = np.abs(vel)
+    force = -tables.point_k * vel * speed
     wrench = np.concatenate([np.cross(tables.point_pos, force), force], axis=-1)
-    return force, np.einsum("bp,...pi->...bi", tables.point_select, wrench)
+    slope = 2.0 * tables.point_k * speed  # -dF_i/dv_i (kg/s)
+    damping = np.einsum("pki,...pk,pkj->...pij", tables.point_map, slope, tables.point_map)
+    return (
+        force,
+        np.einsum("bp,...pi->...bi", tables.point_select, wrench),
+        np.einsum("bp,...pij->...bij", tables.point_select, damping),
+    )
 
 
 def buoyancy_wrenches(xmat: np.ndarray, tables: HydroTables) -> np.ndarray:
@@ -169,10 +178,14 @@ def generalized_force(jacobians: np.ndarray, wrenches: np.ndarray) -> np.ndarray
     return np.einsum("...bni,...bi->...n", jacobians, wrenches)
 
 
-def generalized_added_mass(jacobians: np.ndarray, tables: HydroTables) -> np.ndarray:
-    """Joint-space added-mass matrix (..., nv, nv): ``Σ_b Y_bᵀ S_b Y_b``."""
-    sy = np.einsum("bij,...bmj->...bim", tables.added_mass, jacobians)
-    return np.einsum("...bni,...bim->...nm", jacobians, sy)
+def generalized_inertia(jacobians: np.ndarray, body_matrices: np.ndarray) -> np.ndarray:
+    """Joint-space matrix (..., nv, nv) ``Σ_b Y_bᵀ A_b Y_b`` of body-frame 6 × 6 matrices ``A_b``.
+
+    With ``A_b = S_b`` this is the generalized added mass; :mod:`duck_env.sim` passes
+    ``S_b + h D_b`` so the drag damping ``D_b`` is integrated implicitly too.
+    """
+    ay = np.einsum("...bij,...bmj->...bim", body_matrices, jacobians)
+    return np.einsum("...bni,...bim->...nm", jacobians, ay)
 
 
 def added_mass_wrenches(

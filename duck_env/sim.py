@@ -107,12 +107,14 @@ class DuckSim:
         twists = np.einsum("bni,n->bi", jac, data.qvel)
         bias_com = tables.dof_mask @ (data.cdof_dot * data.qvel[:, None])
         bias_accel = hydro.spatial_to_body(bias_com, xmat, xpos - ref)
-        _, drag = hydro.drag_point_forces(twists, tables)
+        _, drag, damping = hydro.drag_point_forces(twists, tables)
         buoyancy = hydro.buoyancy_wrenches(xmat, tables)
         am_bias = hydro.added_mass_bias(twists, bias_accel, tables)
         data.qfrc_applied[:] = hydro.generalized_force(jac, drag + buoyancy + am_bias)
-        # Implicit added mass: fold it into the inertia matrix, then refactor.
-        data.M[:] += hydro.generalized_added_mass(jac, tables)[self._m_rows, self._m_cols]
+        # Implicit added mass, and drag damping linearized implicitly (as MuJoCo's own
+        # implicit damping): fold M_a + h·D into the inertia matrix, then refactor.
+        body_matrices = tables.added_mass + model.opt.timestep * damping
+        data.M[:] += hydro.generalized_inertia(jac, body_matrices)[self._m_rows, self._m_cols]
         mujoco.mj_factorM(model, data)
         self.last_hydro = HydroState(
             jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias

@@ -1,0 +1,290 @@
+"""``DuckSwim-v0``: an underwater vehicle propelled by two duck-webbed-foot paddles."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces, utils
+
+from duck_env.config import DuckConfig
+from duck_env.diagnostics import step_diagnostics
+from duck_env.sim import DIVERGENCE_SPEED, DuckSim, SimulationDiverged
+
+DEFAULT_CAMERA_CONFIG = {
+    "trackbodyid": 1,
+    "distance": 1.4,
+    "elevation": -18.0,
+    "azimuth": 135.0,
+    "lookat": np.array([0.0, 0.0, -0.05]),
+}
+
+
+class DuckSwimEnv(gym.Env, utils.EzPickle):
+    r"""
+    ## Description
+    A slender, neutrally buoyant underwater vehicle swims forward by swinging two
+    paddles under its stern, after "Design of a New Propulsion Mechanism of Imitating
+    Duck's Webbed-feet" (TELKOMNIKA 11(8), 2013). Each paddle is a servo-driven
+    swaying shaft carrying two gear-coupled fins; water opens the fins on the power
+    stroke (foot moving aft) up to a limit bar and folds them on the recovery stroke
+    down to a buffer block. The agent applies the two shaft torques. Water acts through
+    Morison drag and implicit added mass on the hull, shafts and fins, and buoyancy at
+    a centre of buoyancy above the centre of mass (see ``duck_env.hydro``).
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: shaft torque of each servo as a fraction of
+    ``config.mechanism.torque_limit`` (N·m). Finite out-of-range values are clipped;
+    NaN or inf raises ``ValueError``.
+
+    | Num | Action                          | Min | Max | Joint       | Unit              |
+    |-----|---------------------------------|-----|-----|-------------|-------------------|
+    | 0   | torque on the left shaft hinge  | -1  | 1   | shaft_left  | × torque_limit N·m|
+    | 1   | torque on the right shaft hinge | -1  | 1   | shaft_right | × torque_limit N·m|
+
+    Positive torque swings the foot aft (the power stroke).
+
+    ## Observation Space
+    ``Box(low, high, (18,), float64)`` (finite bounds: the divergence check caps every
+    speed at 1000 m/s or rad/s), or (21,) with
+    ``exclude_current_positions_from_observation=False`` (the hull's x, y, z first).
+
+    | Num   | Observation                                        | Unit  |
+    |-------|----------------------------------------------------|-------|
+    | 0-3   | hull orientation quaternion (w, x, y, z), world    | -     |
+    | 4-6   | hull linear velocity in the hull frame (fwd, left, up) | m/s |
+    | 7-9   | hull angular velocity in the hull frame            | rad/s |
+    | 10-11 | shaft angle φ, left and right (+ = foot aft)       | rad   |
+    | 12-13 | shaft angular velocity, left and right             | rad/s |
+    | 14-15 | fin opening angle θ, left and right (0 = folded flat, π/2 = open) | rad |
+    | 16-17 | fin opening velocity, left and right               | rad/s |
+
+    On the bollard rig (``config.hull_fixed=True``) the hull entries are the constant
+    rest values.
+
+    ## Rewards
+    ``reward = forward_reward - ctrl_cost`` with ``forward_reward =
+    forward_reward_weight * x_velocity`` (m/s of the hull along world x over the
+    control step) and ``ctrl_cost = ctrl_cost_weight * sum(action²)``; both are in
+    ``info`` as ``reward_forward`` and ``reward_ctrl`` (the latter ≤ 0).
+
+    ## Starting State
+    Hull at the origin, level and at rest; shafts vertical; fins folded at the buffer
+    block. Uniform noise in ``[-reset_noise_scale, reset_noise_scale]`` is added to the
+    shaft angles (rad) and to all joint velocities; the fins' noise is made
+    non-negative so they start inside their stops.
+
+    ## Episode End
+    Truncation after ``episode_seconds`` of simulated time (the paper's 30 s),
+    whatever ``frame_skip`` is. Termination only if the simulation diverges: then
+    ``info["diverged"]`` is True and the last finite observation is returned.
+
+    ## Info
+    Every step: ``time`` (s), ``x_position``, ``y_position`` (m), ``x_velocity`` (m/s),
+    ``reward_forward``, ``reward_ctrl``, ``diverged``, and per mechanism (left, right):
+    ``shaft_angle`` (rad), ``fin_angle`` (rad), ``fin_force`` (N, hydrodynamic force on
+    the fin pair along the hull's forward axis: thrust), ``stop_force`` (N·m, the
+    limit-bar plus buffer-block constraint torque on the pair), ``power`` (W, shaft
+    mechanical power, mean over the control step); and ``hull_drag`` (N, hydrodynamic
+    drag on the hull along its axis, negative when resisting forward motion).
+
+    ## Arguments
+    ``gymnasium.make("duck_env/DuckSwim-v0", config=DuckConfig(...), frame_skip=4,
+    episode_seconds=30.0, forward_reward_weight=1.0, ctrl_cost_weight=1e-3,
+    reset_noise_scale=0.01, exclude_current_positions_from_observation=True,
+    render_mode=None, width=480, height=480)``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        config: DuckConfig | None = None,
+        frame_skip: int = 4,
+        episode_seconds: float = 30.0,
+        forward_reward_weight: float = 1.0,
+        ctrl_cost_weight: float = 1e-3,
+        reset_noise_scale: float = 0.01,
+        exclude_current_positions_from_observation: bool = True,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str | None = None,
+    ):
+        utils.EzPickle.__init__(
+            self, config, frame_skip, episode_seconds, forward_reward_weight, ctrl_cost_weight,
+            reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
+            height, camera_name,
+        )
+        config = DuckConfig() if config is None else config
+        if not isinstance(config, DuckConfig):
+            raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
+        if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        if not (np.isfinite(episode_seconds) and episode_seconds > 0):
+            raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
+        if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
+            raise ValueError(f"reset_noise_scale must be >= 0, got {reset_noise_scale!r}")
+        for name, value in (("forward_reward_weight", forward_reward_weight),
+                            ("ctrl_cost_weight", ctrl_cost_weight)):
+            if not np.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
+            )
+
+        self.sim = DuckSim(config)
+        self.config = config
+        self.model, self.data = self.sim.model, self.sim.data
+        self.frame_skip = int(frame_skip)
+        self.episode_seconds = float(episode_seconds)
+        self._forward_reward_weight = forward_reward_weight
+        self._ctrl_cost_weight = ctrl_cost_weight
+        self._reset_noise_scale = reset_noise_scale
+        self._exclude_current_positions_from_observation = (
+            exclude_current_positions_from_observation
+        )
+        self._rest_qpos = self.sim.rest_qpos()
+        self._last_obs: np.ndarray | None = None
+
+        self.observation_space = self._observation_space()
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.metadata = {**self.metadata, "render_fps": int(np.round(1.0 / self.dt))}
+
+        self.render_mode = render_mode
+        self.width, self.height = width, height
+        self.camera_name = camera_name
+        self.mujoco_renderer = None
+
+    def _observation_space(self) -> spaces.Box:
+        # Finite bounds: DuckSim ends the episode (diverged) before any |qvel| reaches
+        # DIVERGENCE_SPEED, and a free-joint linear velocity is at most √3 times that.
+        speed = DIVERGENCE_SPEED
+        high = np.concatenate([
+            np.ones(4), np.full(3, 2 * speed), np.full(3, speed), np.full(2, np.pi),
+            np.full(2, speed), np.full(2, np.pi), np.full(2, speed),
+        ])
+        if not self._exclude_current_positions_from_observation:
+            reach = 1.0 + 2 * speed * self.episode_seconds
+            high = np.concatenate([np.full(3, reach), high])
+        return spaces.Box(-high, high, dtype=np.float64)
+
+    @property
+    def dt(self) -> float:
+        """Control step (s): ``frame_skip`` × ``config.timestep``."""
+        return self.model.opt.timestep * self.frame_skip
+
+    # Observation -----------------------------------------------------------------
+    def _get_obs(self) -> np.ndarray:
+        data, ix = self.data, self.sim.index
+        if ix.hull_free:
+            quat = data.qpos[3:7]
+            rot = data.xmat[ix.hull_body].reshape(3, 3)
+            lin_vel = rot.T @ data.qvel[0:3]  # free-joint linear velocity is in world axes
+            ang_vel = data.qvel[3:6]  # free-joint angular velocity is in the body frame
+        else:
+            quat, lin_vel, ang_vel = np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
+        parts = [
+            quat, lin_vel, ang_vel,
+            data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
+            data.qpos[ix.fin_a_qpos], data.qvel[ix.fin_a_dof],
+        ]
+        if not self._exclude_current_positions_from_observation:
+            parts.insert(0, data.xpos[ix.hull_body])
+        return np.concatenate(parts).astype(np.float64)
+
+    # Gymnasium API ---------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        ix, scale = self.sim.index, self._reset_noise_scale
+        qpos = self._rest_qpos.copy()
+        qpos[ix.shaft_qpos] += self.np_random.uniform(-scale, scale, 2)
+        fin_noise = np.abs(self.np_random.uniform(-scale, scale, 2))
+        qpos[ix.fin_a_qpos] += fin_noise
+        qpos[ix.fin_b_qpos] += fin_noise
+        qvel = self.np_random.uniform(-scale, scale, self.model.nv)
+        self.sim.reset(qpos, qvel)
+        self._last_obs = self._get_obs()
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs, self._info(np.zeros(2), 0.0, 0.0, 0.0, False)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+        if not np.isfinite(action).all():
+            raise ValueError(f"action must be finite (allowed range [-1, 1]), got {action}")
+        action = np.clip(action, -1.0, 1.0)
+        data, ix = self.data, self.sim.index
+        x_before = data.xpos[ix.hull_body, 0]
+        data.ctrl[:] = action
+        energy = np.zeros(2)
+        diverged = False
+        try:
+            for _ in range(self.frame_skip):
+                self.sim.step()
+                energy += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
+        except SimulationDiverged:
+            diverged = True
+        power = energy / self.frame_skip
+        if diverged:
+            obs = self._last_obs
+            x_velocity = 0.0
+        else:
+            obs = self._get_obs()
+            x_velocity = (data.xpos[ix.hull_body, 0] - x_before) / self.dt
+        self._last_obs = obs
+        forward_reward = self._forward_reward_weight * x_velocity
+        ctrl_cost = self._ctrl_cost_weight * float(np.sum(np.square(action)))
+        reward = forward_reward - ctrl_cost
+        truncated = data.time >= self.episode_seconds - 0.5 * self.model.opt.timestep
+        info = self._info(power, forward_reward, ctrl_cost, x_velocity, diverged)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), diverged, bool(truncated and not diverged), info
+
+    def _info(
+        self, power: np.ndarray, forward_reward: float, ctrl_cost: float, x_velocity: float,
+        diverged: bool,
+    ) -> dict[str, Any]:
+        data, ix = self.data, self.sim.index
+        info = {
+            "time": float(data.time),
+            "x_position": float(data.xpos[ix.hull_body, 0]),
+            "y_position": float(data.xpos[ix.hull_body, 1]),
+            "x_velocity": float(x_velocity),
+            "reward_forward": float(forward_reward),
+            "reward_ctrl": -float(ctrl_cost),
+            "diverged": diverged,
+            "power": np.asarray(power, dtype=np.float64),
+        }
+        info.update(step_diagnostics(self.sim))
+        return info
+
+    # Rendering -------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to make().")
+            return None
+        if self.mujoco_renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self.mujoco_renderer = MujocoRenderer(
+                self.model, self.data, DEFAULT_CAMERA_CONFIG, self.width, self.height,
+                camera_name=self.camera_name,
+            )
+        return self.mujoco_renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self.mujoco_renderer is not None:
+            self.mujoco_renderer.close()
+            self.mujoco_renderer = None
+
