@@ -39,13 +39,17 @@ def hull_drag(sim: DuckSim) -> float:
 
 
 def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right)."""
+    """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right).
+
+    Each is the force of a limit on the tendon (θa + θb)/2, i.e. the torque about the
+    pair's mean angle; half of it acts on each fin hinge.
+    """
     data, ix = sim.data, sim.index
     n = data.nefc
-    is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
-    joint, force = data.efc_id[:n][is_limit], np.abs(data.efc_force[:n][is_limit])
-    bar = np.array([force[joint == j].sum() for j in ix.fin_a_joints])
-    buffer = np.array([force[joint == j].sum() for j in ix.fin_b_joints])
+    is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
+    tendon, force = data.efc_id[:n][is_limit], np.abs(data.efc_force[:n][is_limit])
+    bar = np.array([force[tendon == t].sum() for t in ix.bar_tendons])
+    buffer = np.array([force[tendon == t].sum() for t in ix.buffer_tendons])
     return bar, buffer
 
 

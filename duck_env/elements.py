@@ -32,6 +32,7 @@ from duck_env.hydro import (
     HydroTables,
     point_added_mass,
     rotational_added_inertia,
+    skew,
     strip_added_mass,
 )
 from duck_env.model import ModelIndex
@@ -95,6 +96,11 @@ def _fin_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
     return [(pos, k)], added, buoy
 
 
+def _velocity_map(points: np.ndarray) -> np.ndarray:
+    """G_p (P, 3, 6) with ``G_p [ω, v] = v + ω × p``, i.e. ``[-[p]×, I]``."""
+    return np.concatenate([-skew(points), np.broadcast_to(np.eye(3), points.shape + (3,))], 2)
+
+
 def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex) -> HydroTables:
     """Assemble the static hydrodynamic tables of every element of the compiled model."""
     bodies = [(index.hull_body, _hull_element(cfg))]
@@ -125,9 +131,8 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
     point_body = np.array(point_body)
     buoy_body = np.array(buoy_body)
     point_pos = np.concatenate(point_pos)
-    skew = np.cross(point_pos[:, None, :], np.eye(3)[None])  # [p]x e_j, column j
-    point_map = np.concatenate([skew.transpose(0, 2, 1) * -1.0, np.broadcast_to(np.eye(3),
-                               skew.shape)], axis=2)
+    point_map = _velocity_map(point_pos)
+    buoy_pos = np.array(buoy_pos)
     select = np.arange(len(bodies))[:, None]
     return HydroTables(
         body_ids=body_ids,
@@ -136,10 +141,12 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
         point_body=point_body,
         point_pos=point_pos,
         point_map=point_map,
+        point_outer=np.einsum("pki,pkj->pkij", point_map, point_map).reshape(-1, 36),
         point_k=np.concatenate(point_k),
         point_select=(select == point_body[None]).astype(float),
         buoy_body=buoy_body,
-        buoy_pos=np.array(buoy_pos),
+        buoy_pos=buoy_pos,
+        buoy_map=_velocity_map(buoy_pos),
         buoy_force=np.array(buoy_force),
         buoy_select=(select == buoy_body[None]).astype(float),
         added_mass=np.array(added),

@@ -53,11 +53,13 @@ class HydroTables:
     point_pos: np.ndarray  # (P, 3) body-frame position (m)
     point_k: np.ndarray  # (P, 3) per-axis drag coefficient ½ρC_D·A (kg/m)
     point_select: np.ndarray  # (B, P) 1.0 where the point belongs to the body
-    point_map: np.ndarray  # (P, 3, 6) body twist -> point velocity, [-[p]x, I]
+    point_map: np.ndarray  # (P, 3, 6) body twist -> point velocity, G_p = [-[p]x, I]
+    point_outer: np.ndarray  # (P*3, 36) G_p[k]ᵀ G_p[k] per point and axis, flattened
     buoy_body: np.ndarray  # (Q,) index into body_ids
     buoy_pos: np.ndarray  # (Q, 3) body-frame centre of buoyancy (m)
     buoy_force: np.ndarray  # (Q,) ρ g V (N), along world +z
     buoy_select: np.ndarray  # (B, Q)
+    buoy_map: np.ndarray  # (Q, 3, 6) G_q of each centre of buoyancy
     added_mass: np.ndarray  # (B, 6, 6) body-frame added mass about the body origin
 
     @property
@@ -91,44 +93,53 @@ def point_added_mass(pos: np.ndarray, direction: np.ndarray, mass: float) -> np.
     return strip_added_mass(np.atleast_2d(pos), np.ones(1), direction, mass)
 
 
-def spatial_to_body(vectors: np.ndarray, xmat: np.ndarray, arm: np.ndarray) -> np.ndarray:
-    """Motion vectors (..., B, [K,] 6) at a reference point, world axes -> body frames.
-
-    ``arm`` (..., B, 3) is each body origin minus the reference point; ``xmat``
-    (..., B, 3, 3) the body orientations. For a K axis pass ``arm``/``xmat`` with a
-    matching extra axis.
-    """
-    rot = vectors[..., :3]
-    # v at the body origin = v at the reference point + ω × (origin - reference)
-    lin = vectors[..., 3:] + np.cross(rot, arm)
-    return np.concatenate(
-        [np.einsum("...j,...ji->...i", rot, xmat), np.einsum("...j,...ji->...i", lin, xmat)],
-        axis=-1,
+def skew(vectors: np.ndarray) -> np.ndarray:
+    """Cross-product matrices ``[a]×`` (..., 3, 3) with ``[a]× b = a × b``."""
+    a0, a1, a2 = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    zero = np.zeros_like(a0)
+    return np.stack([zero, -a2, a1, a2, zero, -a0, -a1, a0, zero], -1).reshape(
+        vectors.shape + (3,)
     )
 
 
+def body_transforms(xpos: np.ndarray, xmat: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Row-vector Plücker transforms ``T`` (..., B, 6, 6): world axes at ``ref`` -> body frame.
+
+    A motion vector ``[ω, v_ref]`` (row) becomes the body-frame twist ``[ω, v_origin]``
+    as ``m @ T``, since ``v_origin = v_ref + ω × (origin - ref)``. Args: body origins
+    ``xpos`` (..., B, 3), orientations ``xmat`` (..., B, 3, 3), reference points ``ref``.
+    """
+    shifted = skew(xpos - ref) @ xmat  # row ω @ [arm]× = (ω × arm)ᵀ, then to body axes
+    zeros = np.zeros_like(xmat)
+    top = np.concatenate([xmat, shifted], axis=-1)
+    bottom = np.concatenate([zeros, xmat], axis=-1)
+    return np.concatenate([top, bottom], axis=-2)
+
+
 def body_jacobians(
-    xpos: np.ndarray, xmat: np.ndarray, ref: np.ndarray, cdof: np.ndarray, dof_mask: np.ndarray
+    transforms: np.ndarray, cdof: np.ndarray, dof_mask: np.ndarray
 ) -> np.ndarray:
-    """Body-frame spatial Jacobians ``Y`` (..., B, nv, 6) from MuJoCo's ``cdof``.
+    """Body-frame spatial Jacobians ``Y`` (..., B, nv, 6) from MuJoCo's ``cdof`` (..., nv, 6).
 
     ``Y[b, n]`` is the twist ``[ω, v_origin]`` of body ``b`` in its own axes per unit
-    velocity of DoF ``n``. Args: body origins ``xpos`` (..., B, 3) and orientations
-    ``xmat`` (..., B, 3, 3); ``ref`` (..., B, 3) the point ``cdof`` is expressed at
-    (``subtree_com`` of each body's root); ``cdof`` (..., nv, 6); ``dof_mask`` (B, nv).
+    velocity of DoF ``n``; ``dof_mask`` (B, nv) keeps the DoFs that move the body.
     """
-    arm = (xpos - ref)[..., :, None, :]
-    jac = spatial_to_body(cdof[..., None, :, :], xmat[..., :, None, :, :], arm)
-    return jac * dof_mask[..., None]
+    return (cdof[..., None, :, :] @ transforms) * dof_mask[..., None]
+
+
+# E[i] is the force cross-product matrix of the i-th unit twist: crf(ξ) = Σ_i ξ_i E[i].
+_CROSS_FORCE_BASIS = np.zeros((6, 6, 6))
+for _i in range(3):
+    _e = skew(np.eye(3)[_i])
+    _CROSS_FORCE_BASIS[_i, :3, :3] = _e  # ω × τ
+    _CROSS_FORCE_BASIS[_i, 3:, 3:] = _e  # ω × f
+    _CROSS_FORCE_BASIS[3 + _i, :3, 3:] = _e  # v × f
 
 
 def cross_force(motion: np.ndarray, force: np.ndarray) -> np.ndarray:
     """Spatial cross product ``motion ×* force`` (..., 6) for ``[ω, v]`` and ``[τ, f]``."""
-    omega, vel = motion[..., :3], motion[..., 3:]
-    torque, lin = force[..., :3], force[..., 3:]
-    return np.concatenate(
-        [np.cross(omega, torque) + np.cross(vel, lin), np.cross(omega, lin)], axis=-1
-    )
+    matrix = (motion @ _CROSS_FORCE_BASIS.reshape(6, 36)).reshape(motion.shape[:-1] + (6, 6))
+    return (matrix @ force[..., None])[..., 0]
 
 
 def added_mass_bias(twists: np.ndarray, bias_accel: np.ndarray, tables: HydroTables) -> np.ndarray:
@@ -137,8 +148,8 @@ def added_mass_bias(twists: np.ndarray, bias_accel: np.ndarray, tables: HydroTab
     ``-(S α_bias + ξ ×* S ξ)`` with ``twists`` ξ and ``bias_accel`` α_bias (the body
     acceleration at zero joint acceleration, MuJoCo's ``cdof_dot q̇``), both (..., B, 6).
     """
-    momentum = np.einsum("bij,...bj->...bi", tables.added_mass, twists)
-    inertial = np.einsum("bij,...bj->...bi", tables.added_mass, bias_accel)
+    momentum = (tables.added_mass @ twists[..., None])[..., 0]
+    inertial = (tables.added_mass @ bias_accel[..., None])[..., 0]
     return -(inertial + cross_force(twists, momentum))
 
 
@@ -151,31 +162,29 @@ def drag_point_forces(
     in body axes (N), the resulting body wrenches (..., B, 6) about the body origins, and
     the drag's damping matrices (..., B, 6, 6) ``-∂w/∂ξ = Σ_p G_pᵀ diag(2 k |v|) G_p``.
     """
-    omega = twists[..., tables.point_body, :3]
-    vel = twists[..., tables.point_body, 3:] + np.cross(omega, tables.point_pos)
+    vel = (tables.point_map @ twists[..., tables.point_body, :, None])[..., 0]  # G_p ξ
     speed = np.abs(vel)
     force = -tables.point_k * vel * speed
-    wrench = np.concatenate([np.cross(tables.point_pos, force), force], axis=-1)
+    # G_pᵀ F = [p × F, F]
+    wrench = (np.swapaxes(tables.point_map, -1, -2) @ force[..., None])[..., 0]
     slope = 2.0 * tables.point_k * speed  # -dF_i/dv_i (kg/s)
-    damping = np.einsum("pki,...pk,pkj->...pij", tables.point_map, slope, tables.point_map)
-    return (
-        force,
-        np.einsum("bp,...pi->...bi", tables.point_select, wrench),
-        np.einsum("bp,...pij->...bij", tables.point_select, damping),
-    )
+    weights = tables.point_select[:, :, None] * slope[..., None, :, :]  # (..., B, P, 3)
+    lead = weights.shape[:-2]
+    damping = weights.reshape(lead + (-1,)) @ tables.point_outer
+    return force, tables.point_select @ wrench, damping.reshape(lead + (6, 6))
 
 
 def buoyancy_wrenches(xmat: np.ndarray, tables: HydroTables) -> np.ndarray:
     """Body wrenches (..., B, 6) of buoyancy ``ρ g V`` along world +z at each centre of buoyancy."""
     up_in_body = xmat[..., tables.buoy_body, 2, :]  # Rᵀ ẑ is the third row of R
     force = tables.buoy_force[:, None] * up_in_body
-    wrench = np.concatenate([np.cross(tables.buoy_pos, force), force], axis=-1)
-    return np.einsum("bq,...qi->...bi", tables.buoy_select, wrench)
+    wrench = (np.swapaxes(tables.buoy_map, -1, -2) @ force[..., None])[..., 0]
+    return tables.buoy_select @ wrench
 
 
 def generalized_force(jacobians: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
     """Generalized force (..., nv) of body-frame wrenches (..., B, 6): ``Σ_b Y_bᵀ w_b``."""
-    return np.einsum("...bni,...bi->...n", jacobians, wrenches)
+    return (jacobians @ wrenches[..., None]).sum(axis=-3)[..., 0]
 
 
 def generalized_inertia(jacobians: np.ndarray, body_matrices: np.ndarray) -> np.ndarray:
@@ -184,13 +193,12 @@ def generalized_inertia(jacobians: np.ndarray, body_matrices: np.ndarray) -> np.
     With ``A_b = S_b`` this is the generalized added mass; :mod:`duck_env.sim` passes
     ``S_b + h D_b`` so the drag damping ``D_b`` is integrated implicitly too.
     """
-    ay = np.einsum("...bij,...bmj->...bim", body_matrices, jacobians)
-    return np.einsum("...bni,...bim->...nm", jacobians, ay)
+    return (jacobians @ body_matrices @ np.swapaxes(jacobians, -1, -2)).sum(axis=-3)
 
 
 def added_mass_wrenches(
     jacobians: np.ndarray, qacc: np.ndarray, bias: np.ndarray, tables: HydroTables
 ) -> np.ndarray:
     """Total added-mass wrenches (..., B, 6): ``-S_b Y_b q̈`` plus the velocity part ``bias``."""
-    accel = np.einsum("...bni,...n->...bi", jacobians, qacc)
-    return bias - np.einsum("bij,...bj->...bi", tables.added_mass, accel)
+    accel = (qacc[..., None, None, :] @ jacobians)[..., 0, :]
+    return bias - (tables.added_mass @ accel[..., None])[..., 0]

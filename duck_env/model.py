@@ -7,8 +7,9 @@ Each fin is a plate hinged along its shaft. Fin angle θ = 0: both fins of a pai
 aft, flat together (edge-on to the stroke); θ = π/2: they point to ±y, coplanar, their
 normal along the stroke (fully open). Fin A opens towards +y, fin B towards -y; both
 angles are positive when open, and a joint equality (the meshing gears) keeps them
-equal. The limit bar (θ = ``stops.open_angle``) acts on fin A and the buffer block
-(θ = ``stops.buffer_angle``) on fin B; through the gears each stop holds the pair.
+equal. The limit bar (θ = ``stops.open_angle``) and the buffer block
+(θ = ``stops.buffer_angle``) are limits of two fixed tendons on the pair's mean angle,
+each with its own ``solref``; their constraint force is the stop torque.
 
 MuJoCo's own fluid model is left off (``density = 0``): it omits added mass and would
 count drag twice; :mod:`duck_env.hydro` supplies all hydrodynamic and buoyancy forces.
@@ -46,8 +47,8 @@ class ModelIndex:
     fin_a_dof: np.ndarray
     fin_b_qpos: np.ndarray
     fin_b_dof: np.ndarray
-    fin_a_joints: np.ndarray  # carry the limit bar
-    fin_b_joints: np.ndarray  # carry the buffer block
+    bar_tendons: np.ndarray  # limit bar: upper limit of the fins' mean angle
+    buffer_tendons: np.ndarray  # buffer block: lower limit of the fins' mean angle
     actuators: np.ndarray
 
 
@@ -118,12 +119,7 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
             rgba=[0.6, 0.6, 0.65, 1.0], mass=0.0,
         )
         fin_centre_z = -(mech.fin_root + mech.fin_span / 2)
-        for fin, axis_z, stop_range, solref in (
-            ("a", -1.0, [-math.pi, stops.open_angle],
-             _solref(stops.bar_timeconst, stops.bar_dampratio)),
-            ("b", 1.0, [stops.buffer_angle, math.pi],
-             _solref(stops.buffer_timeconst, stops.buffer_dampratio)),
-        ):
+        for fin, axis_z in (("a", -1.0), ("b", 1.0)):
             body = shaft.add_body(name=f"fin_{fin}_{side}", pos=[0, 0, fin_centre_z],
                                   quat=FIN_QUAT.tolist())
             body.explicitinertial = True
@@ -134,14 +130,26 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
             body.ipos = [c / 2, 0.0, 0.0]
             body.add_joint(
                 name=f"fin_{fin}_{side}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, axis_z],
-                range=stop_range, limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                solref_limit=solref, solimp_limit=STIFF_SOLIMP,
-                damping=mech.fin_hinge_damping,
+                limited=mujoco.mjtLimited.mjLIMITED_FALSE, damping=mech.fin_hinge_damping,
             )
             body.add_geom(
                 name=f"fin_{fin}_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[c / 2, 0, 0],
                 size=[c / 2, t / 2, s / 2], rgba=[0.95, 0.45, 0.1, 0.9], mass=0.0,
             )
+        # Each stop is a one-sided limit on the pair's mean angle (θa + θb)/2, so both fins
+        # meet it alike and the bar and the buffer keep their own stiffness.
+        for stop, stop_range, solref in (
+            ("bar", [-math.pi, stops.open_angle],
+             _solref(stops.bar_timeconst, stops.bar_dampratio)),
+            ("buffer", [stops.buffer_angle, math.pi],
+             _solref(stops.buffer_timeconst, stops.buffer_dampratio)),
+        ):
+            tendon = spec.add_tendon(
+                name=f"{stop}_{side}", range=stop_range, limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                solref_limit=solref, solimp_limit=STIFF_SOLIMP,
+            )
+            tendon.wrap_joint(f"fin_a_{side}", 0.5)
+            tendon.wrap_joint(f"fin_b_{side}", 0.5)
         spec.add_equality(
             name=f"gear_{side}", type=mujoco.mjtEq.mjEQ_JOINT, name1=f"fin_b_{side}",
             name2=f"fin_a_{side}", data=[0, 1, 0, 0, 0] + [0] * 7,
@@ -208,7 +216,7 @@ def index_model(model: mujoco.MjModel) -> ModelIndex:
         fin_a_dof=model.jnt_dofadr[fin_a_j],
         fin_b_qpos=model.jnt_qposadr[fin_b_j],
         fin_b_dof=model.jnt_dofadr[fin_b_j],
-        fin_a_joints=fin_a_j,
-        fin_b_joints=fin_b_j,
+        bar_tendons=ids(mujoco.mjtObj.mjOBJ_TENDON, "bar_{}"),
+        buffer_tendons=ids(mujoco.mjtObj.mjOBJ_TENDON, "buffer_{}"),
         actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "servo_{}"),
     )

@@ -13,7 +13,7 @@ import numpy as np
 from duck_env import hydro
 from duck_env.config import DuckConfig
 from duck_env.elements import build_hydro_tables
-from duck_env.model import ModelIndex, build_model
+from duck_env.model import build_model
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up.
 DIVERGENCE_SPEED = 1e3
@@ -103,10 +103,11 @@ class DuckSim:
         xpos = data.xpos[tables.body_ids]
         xmat = data.xmat[tables.body_ids].reshape(-1, 3, 3)
         ref = data.subtree_com[tables.root_ids]
-        jac = hydro.body_jacobians(xpos, xmat, ref, data.cdof, tables.dof_mask)
-        twists = np.einsum("bni,n->bi", jac, data.qvel)
+        transforms = hydro.body_transforms(xpos, xmat, ref)
+        jac = hydro.body_jacobians(transforms, data.cdof, tables.dof_mask)
+        twists = data.qvel @ jac
         bias_com = tables.dof_mask @ (data.cdof_dot * data.qvel[:, None])
-        bias_accel = hydro.spatial_to_body(bias_com, xmat, xpos - ref)
+        bias_accel = (bias_com[:, None, :] @ transforms)[:, 0]
         _, drag, damping = hydro.drag_point_forces(twists, tables)
         buoyancy = hydro.buoyancy_wrenches(xmat, tables)
         am_bias = hydro.added_mass_bias(twists, bias_accel, tables)

@@ -153,6 +153,17 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self._last_obs: np.ndarray | None = None
 
         self.observation_space = self._observation_space()
+        offset = 0 if exclude_current_positions_from_observation else 3
+        # Index of each named quantity in the observation vector (cf. Gymnasium v5 envs).
+        self.observation_structure = {
+            name: slice(offset + start, offset + stop)
+            for name, (start, stop) in {
+                "hull_position": (-3, 0), "hull_quat": (0, 4), "hull_velocity": (4, 7),
+                "hull_angular_velocity": (7, 10), "shaft_angle": (10, 12),
+                "shaft_velocity": (12, 14), "fin_angle": (14, 16), "fin_velocity": (16, 18),
+            }.items()
+            if offset or name != "hull_position"
+        }
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.metadata = {**self.metadata, "render_fps": int(np.round(1.0 / self.dt))}
 

@@ -1,0 +1,93 @@
+"""The paper's drive as a policy: φ_ref(t) = S0 sin(2π t / t0) on both shafts."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from agents.env_access import env_attribute
+
+
+class SinusoidalPolicy:
+    """Track the paper's shaft reference with a PD law on the observed shaft state.
+
+    φ_ref(t) = S0 sin(2π t / t0 + phase_i): the left shaft has phase 0 and the right
+    shaft ``phase_deg``. The torque is ``kp (φ_ref - φ) + kd (φ̇_ref - φ̇)`` (N·m), with the
+    reference taken half a control step ahead to offset the zero-order hold, then
+    divided by the servo's torque limit and clipped to the action space.
+
+    It follows stable-baselines3's ``predict`` signature and keeps each episode's clock
+    (s since reset) in ``state``, so ``evaluate_policy`` runs it like a trained model on
+    a single or a vector env.
+
+    Args:
+        env: a ``DuckSwim-v0`` env, a Gymnasium vector env or an SB3 ``VecEnv`` of them.
+        amplitude_deg: S0 (degrees, the paper's unit); paper: 60.
+        period_s: t0 (s); the paper runs 2 and 1.
+        phase_deg: phase of the right shaft relative to the left (degrees).
+        kp: proportional gain (N·m/rad).
+        kd: derivative gain (N·m·s/rad).
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        amplitude_deg: float = 60.0,
+        period_s: float = 2.0,
+        phase_deg: float = 0.0,
+        kp: float = 4.0,
+        kd: float = 0.2,
+    ):
+        _require("amplitude_deg", amplitude_deg, 0.0, 180.0)
+        _require("period_s", period_s, 0.0, math.inf)
+        _require("phase_deg", phase_deg, -360.0, 360.0, closed=True)
+        _require("kp", kp, 0.0, math.inf, closed=True)
+        _require("kd", kd, 0.0, math.inf, closed=True)
+        self.amplitude = math.radians(amplitude_deg)
+        self.period = float(period_s)
+        self.phases = np.array([0.0, math.radians(phase_deg)])
+        self.kp, self.kd = float(kp), float(kd)
+        self.dt = float(env_attribute(env, "dt"))
+        self.torque_limit = float(env_attribute(env, "config").mechanism.torque_limit)
+        structure = env_attribute(env, "observation_structure")
+        self._angle = structure["shaft_angle"]
+        self._speed = structure["shaft_velocity"]
+
+    def reference(self, time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shaft angle (rad) and rate (rad/s) references, shape (..., 2), at ``time`` (s)."""
+        omega = 2.0 * math.pi / self.period
+        arg = omega * np.asarray(time, dtype=float)[..., None] + self.phases
+        return self.amplitude * np.sin(arg), self.amplitude * omega * np.cos(arg)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Actions for one observation (obs_dim,) or a batch (n, obs_dim), and the new clocks."""
+        obs = np.asarray(observation, dtype=float)
+        batched = obs.ndim == 2
+        obs = np.atleast_2d(obs)
+        clock = np.zeros(len(obs)) if state is None else np.array(state, dtype=float).reshape(-1)
+        if episode_start is not None:
+            clock = np.where(np.asarray(episode_start, dtype=bool).reshape(-1), 0.0, clock)
+        angle_ref, rate_ref = self.reference(clock + 0.5 * self.dt)
+        torque = self.kp * (angle_ref - obs[:, self._angle]) + self.kd * (
+            rate_ref - obs[:, self._speed]
+        )
+        action = np.clip(torque / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (action if batched else action[0]), clock + self.dt
+
+
+def _require(name: str, value: float, low: float, high: float, closed: bool = False) -> None:
+    ok = math.isfinite(value) and (low <= value <= high if closed else low < value < high or (
+        high == math.inf and value > low))
+    if not ok:
+        bracket = "[]" if closed else "()"
+        raise ValueError(
+            f"{name}={value!r} is outside the allowed range {bracket[0]}{low}, {high}{bracket[1]}"
+        )
