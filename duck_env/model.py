@@ -96,7 +96,7 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
     hull.add_camera(name="side", pos=[0.0, -1.4, 0.25], xyaxes=[1, 0, 0, 0, 0.17, 1],
                     mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
 
-    for sign, side in zip((1.0, -1.0), SIDES):
+    for sign, side in zip((1.0, -1.0), SIDES, strict=True):
         shaft = hull.add_body(
             name=f"shaft_{side}", pos=[mech.mount_x, sign * mech.mount_y, -hull_cfg.diameter / 2]
         )
@@ -185,8 +185,8 @@ def _add_visuals(spec: mujoco.MjSpec) -> None:
     grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.worldbody.add_geom(name="seabed", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, -0.6],
                             size=[0, 0, 0.05], material="grid", contype=0, conaffinity=0)
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             diffuse=[0.8, 0.8, 0.8])
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1],
+                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.8, 0.8, 0.8])
     spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
 
 
