@@ -14,10 +14,10 @@ from duck_env.sim import DIVERGENCE_SPEED, DuckSim, SimulationDiverged
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
-    "distance": 1.4,
-    "elevation": -18.0,
-    "azimuth": 135.0,
-    "lookat": np.array([0.0, 0.0, -0.05]),
+    "distance": 0.9,
+    "elevation": -12.0,
+    "azimuth": 140.0,
+    "lookat": np.array([0.0, 0.0, -0.08]),
 }
 
 

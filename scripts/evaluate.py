@@ -1,0 +1,6 @@
+"""Evaluate the paper's sinusoidal drive (t0 = 2 s and 1 s): see ``duck-evaluate --help``."""
+
+from agents.evaluate_cli import main
+
+if __name__ == "__main__":
+    main()
