@@ -23,12 +23,10 @@ def fin_forces(sim: DuckSim) -> np.ndarray:
         return np.zeros(2)
     wrench = hydro_state.drag + hydro_state.added_mass(data.qacc, sim.tables)
     hull_x = data.xmat[ix.hull_body].reshape(3, 3)[:, 0]
-    out = np.zeros(2)
-    for bodies in (ix.fin_a_bodies, ix.fin_b_bodies):
-        rot = data.xmat[bodies].reshape(-1, 3, 3)
-        force_world = np.einsum("bij,bj->bi", rot, wrench[_rows(sim, bodies), 3:])
-        out += force_world @ hull_x
-    return out
+    bodies = np.concatenate([ix.fin_a_bodies, ix.fin_b_bodies])  # (a_left, a_right, b_l, b_r)
+    rot = data.xmat[bodies].reshape(-1, 3, 3)
+    force_world = (rot @ wrench[_rows(sim, bodies), 3:, None])[..., 0]
+    return (force_world @ hull_x).reshape(2, 2).sum(axis=0)
 
 
 def hull_drag(sim: DuckSim) -> float:
@@ -47,10 +45,12 @@ def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
     data, ix = sim.data, sim.index
     n = data.nefc
     is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
-    tendon, force = data.efc_id[:n][is_limit], np.abs(data.efc_force[:n][is_limit])
-    bar = np.array([force[tendon == t].sum() for t in ix.bar_tendons])
-    buffer = np.array([force[tendon == t].sum() for t in ix.buffer_tendons])
-    return bar, buffer
+    # slot of each tendon: bar left, bar right, buffer left, buffer right
+    slot = np.full(sim.model.ntendon, 4)
+    slot[np.concatenate([ix.bar_tendons, ix.buffer_tendons])] = np.arange(4)
+    totals = np.bincount(slot[data.efc_id[:n][is_limit]],
+                         weights=np.abs(data.efc_force[:n][is_limit]), minlength=5)
+    return totals[0:2], totals[2:4]
 
 
 def step_diagnostics(sim: DuckSim) -> dict[str, np.ndarray | float]:
