@@ -59,7 +59,50 @@ class DuckSim:
         self._m_rows = np.repeat(np.arange(self.model.nv), self.model.M_rownnz)
         self._m_cols = self.model.M_colind.copy()
         self.last_hydro: HydroState | None = None
+        if hydrodynamics:
+            self._calibrate_constraint_weights()
         self.reset()
+
+    def full_inertia(self) -> np.ndarray:
+        """Dense joint-space inertia (nv, nv) at the current state: rigid plus added mass."""
+        model, data, tables = self.model, self.data, self.tables
+        mujoco.mj_forward(model, data)
+        rigid = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, rigid)
+        transforms = hydro.body_transforms(
+            data.xpos[tables.body_ids], data.xmat[tables.body_ids].reshape(-1, 3, 3),
+            data.subtree_com[tables.root_ids],
+        )
+        jac = hydro.body_jacobians(transforms, data.cdof, tables.dof_mask)
+        return rigid + hydro.generalized_inertia(jac, tables.added_mass)
+
+    def _calibrate_constraint_weights(self) -> None:
+        """Size the constraints' softness by the inertia the water gives them.
+
+        MuJoCo scales each constraint's impedance by ``dof_invweight0`` /
+        ``tendon_invweight0``, computed at compile time from the rigid inertia alone. The
+        added mass makes a fin ~8x heavier, so the gears and stops would be ~7x softer
+        than their ``solref``/``solimp`` say. Recompute them, as MuJoCo's ``mj_setConst``
+        does, from rigid plus added inertia at the rest pose.
+        """
+        model, data = self.model, self.data
+        data.qpos[:] = self.rest_qpos()
+        data.qvel[:] = 0.0
+        inverse_diag = np.diag(np.linalg.inv(self.full_inertia()))
+        weights = inverse_diag.copy()
+        for joint in range(model.njnt):
+            dof = model.jnt_dofadr[joint]
+            if model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_FREE:
+                weights[dof:dof + 3] = inverse_diag[dof:dof + 3].mean()
+                weights[dof + 3:dof + 6] = inverse_diag[dof + 3:dof + 6].mean()
+        model.dof_invweight0[:] = weights
+        inverse = np.linalg.inv(self.full_inertia())
+        for tendon in range(model.ntendon):
+            jac = np.zeros(model.nv)
+            start = model.tendon_adr[tendon]
+            for wrap in range(start, start + model.tendon_num[tendon]):
+                jac[model.jnt_dofadr[model.wrap_objid[wrap]]] += model.wrap_prm[wrap]
+            model.tendon_invweight0[tendon] = jac @ inverse @ jac
 
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Reset to the rest pose (fins at the buffer block) or to the given state."""
@@ -93,9 +136,11 @@ class DuckSim:
             self._apply_hydrodynamics()
         mujoco.mj_step2(model, data)
         if not self.state_is_sane():
+            finite = np.isfinite(data.qvel)
+            fastest = np.abs(data.qvel[finite]).max(initial=0.0)
             raise SimulationDiverged(
-                f"simulation diverged at t = {data.time:.4f} s "
-                f"(max |qvel| = {np.nanmax(np.abs(data.qvel)):.3g})"
+                f"simulation diverged at t = {data.time:.4f} s ({np.count_nonzero(~finite)} "
+                f"non-finite velocities; largest finite |qvel| = {fastest:.3g})"
             )
 
     def _apply_hydrodynamics(self) -> None:

@@ -247,7 +247,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             diverged = True
         power = energy / self.frame_skip
         if diverged:
-            obs = self._last_obs
+            obs = self._last_obs.copy()
             x_velocity = 0.0
         else:
             obs = self._get_obs()

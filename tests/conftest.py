@@ -1,0 +1,144 @@
+"""Shared fixtures and helpers of the duck_env test suite.
+
+The helpers compute kinematics with MuJoCo's own ``mj_jac`` rather than with the
+package's internals, so the physics tests check the library against an independent path.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; before anything imports mujoco
+
+import math  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from agents import SinusoidalPolicy  # noqa: E402
+from duck_env import DuckConfig, DuckSim, HullConfig, MechanismConfig, hydro  # noqa: E402
+
+ENV_ID = "duck_env:duck_env/DuckSwim-v0"
+TINY = 1e-9  # a coefficient small enough to switch a force off while keeping the config valid
+
+
+def negligible_mechanism_config(**overrides) -> DuckConfig:
+    """A free hull in zero gravity whose shafts and fins are (nearly) massless and inert,
+    so the vehicle behaves as the bare hull: the analytic single-body laws apply."""
+    mech = MechanismConfig(
+        shaft_mass=1e-4, shaft_diameter=1e-3, fin_added_mass_coefficient=TINY,
+        fin_drag_coefficient=TINY, shaft_drag_coefficient=TINY,
+    )
+    kwargs = {"fin_mass": 1e-5, "gravity": 0.0, "mechanism": mech}
+    kwargs.update(overrides)
+    return DuckConfig(**kwargs)
+
+
+def drag_free_config(**overrides) -> DuckConfig:
+    """Zero gravity (so no buoyancy either) and every drag coefficient ~0: only inertia
+    and added mass remain, an ideal-fluid (potential-flow-like) vehicle."""
+    hull = HullConfig(drag_coefficient_axial=TINY, drag_coefficient_cross=TINY)
+    mech = MechanismConfig(fin_drag_coefficient=TINY, shaft_drag_coefficient=TINY)
+    kwargs = {"gravity": 0.0, "hull": hull, "mechanism": mech}
+    kwargs.update(overrides)
+    return DuckConfig(**kwargs)
+
+
+def hull_axial_added_mass(cfg: DuckConfig) -> float:
+    return cfg.hull.added_mass_coefficient_axial * cfg.rho * cfg.hull.volume
+
+
+def body_jacobians(sim: DuckSim) -> np.ndarray:
+    """Body-frame Jacobians (B, nv, 6) of the hydro bodies, ``[ω, v_origin]`` in body axes,
+    from ``mujoco.mj_jac`` (needs kinematics of the current state, e.g. ``mj_forward``)."""
+    model, data, tables = sim.model, sim.data, sim.tables
+    out = np.zeros((len(tables.body_ids), model.nv, 6))
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for i, body in enumerate(tables.body_ids):
+        mujoco.mj_jac(model, data, jacp, jacr, data.xpos[body], int(body))
+        rot = data.xmat[body].reshape(3, 3)
+        out[i, :, :3] = (rot.T @ jacr).T
+        out[i, :, 3:] = (rot.T @ jacp).T
+    return out
+
+
+def full_inertia(sim: DuckSim, *, added_mass: bool) -> np.ndarray:
+    """Dense joint-space inertia at the current state: rigid (``mj_fullM`` after
+    ``mj_forward``) plus, if asked, the generalized added mass ``Σ Yᵀ S Y``."""
+    model, data = sim.model, sim.data
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    if added_mass:
+        mass += hydro.generalized_inertia(body_jacobians(sim), sim.tables.added_mass)
+    return mass
+
+
+def quat_yaw(quat: np.ndarray) -> float:
+    """Yaw (rad) of a (w, x, y, z) quaternion."""
+    w, x, y, z = quat
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+@dataclass
+class Rollout:
+    """Per-control-step record of an env run with the sinusoidal baseline."""
+
+    env: gym.Env
+    policy: SinusoidalPolicy
+    obs: list = field(default_factory=list)  # observation after each step
+    infos: list = field(default_factory=list)
+    rewards: list = field(default_factory=list)
+    ref_angle: list = field(default_factory=list)  # shaft reference at the obs' time
+    terminated: bool = False
+    truncated: bool = False
+
+    def info_array(self, key: str) -> np.ndarray:
+        return np.array([info[key] for info in self.infos])
+
+    def obs_array(self, name: str) -> np.ndarray:
+        return np.array(self.obs)[:, self.env.unwrapped.observation_structure[name]]
+
+
+def run_baseline(
+    period_s: float, seconds: float, *, seed: int = 0, amplitude_deg: float = 60.0,
+    **env_kwargs,
+) -> Rollout:
+    """Run the paper's sinusoidal drive for ``seconds`` (the episode length) and record it."""
+    env_kwargs.setdefault("reset_noise_scale", 0.0)
+    env = gym.make(ENV_ID, episode_seconds=seconds, **env_kwargs)
+    policy = SinusoidalPolicy(env.unwrapped, amplitude_deg=amplitude_deg, period_s=period_s)
+    out = Rollout(env=env, policy=policy)
+    obs, _ = env.reset(seed=seed)
+    state = None
+    while True:
+        action, state = policy.predict(obs, state)
+        obs, reward, terminated, truncated, info = env.step(action)
+        out.obs.append(obs.copy())
+        out.infos.append(info)
+        out.rewards.append(reward)
+        # ``state`` is now the clock at the end of the step, i.e. the time of ``obs``.
+        out.ref_angle.append(policy.reference(state[0])[0])
+        if terminated or truncated:
+            out.terminated, out.truncated = bool(terminated), bool(truncated)
+            break
+    env.close()
+    return out
+
+
+@pytest.fixture
+def make_env():
+    """Factory of ``DuckSwim-v0`` envs (via ``gymnasium.make``), all closed afterwards."""
+    envs = []
+
+    def factory(**kwargs):
+        env = gym.make(ENV_ID, **kwargs)
+        envs.append(env)
+        return env
+
+    yield factory
+    for env in envs:
+        env.close()

@@ -1,0 +1,105 @@
+"""DuckConfig: validation contract and derived physical quantities."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from duck_env import DuckConfig, HullConfig, MechanismConfig, StopConfig
+
+
+def test_defaults_are_valid_and_physical():
+    """Contract: the default config constructs and its derived quantities are the
+    geometric formulas (cylinder volume πD²/4·L, plates c·s·t, rods πd²/4·l)."""
+    cfg = DuckConfig()
+    hull, mech = cfg.hull, cfg.mechanism
+    assert cfg.hull.volume == pytest.approx(math.pi * 0.12**2 / 4 * 0.50, rel=1e-12)
+    assert cfg.fin_volume == pytest.approx(mech.fin_chord * mech.fin_span * mech.fin_thickness)
+    assert cfg.shaft_volume == pytest.approx(
+        math.pi * mech.shaft_diameter**2 / 4 * mech.shaft_length
+    )
+    assert cfg.displaced_volume == pytest.approx(
+        hull.volume + 2 * cfg.shaft_volume + 4 * cfg.fin_volume, rel=1e-12
+    )
+    assert cfg.total_mass == pytest.approx(
+        cfg.hull_mass + 2 * mech.shaft_mass + 4 * cfg.fin_mass, rel=1e-12
+    )
+    assert 0 < cfg.hull_mass < cfg.total_mass
+    assert cfg.fin_mode == "passive" and cfg.hull_fixed is False
+
+
+def test_default_vehicle_is_neutrally_buoyant():
+    """Archimedes (the paper's eq. 4): weight = buoyancy, ρ g V_displaced = m_total g."""
+    cfg = DuckConfig()
+    buoyancy = cfg.rho * cfg.gravity * cfg.displaced_volume
+    weight = cfg.total_mass * cfg.gravity
+    assert buoyancy == pytest.approx(weight, rel=1e-12)
+    sea = DuckConfig(rho=1025.0)
+    assert sea.total_mass == pytest.approx(1025.0 * sea.displaced_volume, rel=1e-12)
+    assert sea.total_mass > cfg.total_mass  # denser water floats a heavier hull
+
+
+def test_explicit_hull_mass_is_used():
+    """Contract: hull.mass overrides the neutral-buoyancy default."""
+    cfg = DuckConfig(hull=HullConfig(mass=3.0))
+    assert cfg.hull_mass == 3.0
+    assert cfg.total_mass == pytest.approx(3.0 + 2 * 0.022 + 4 * 0.015)
+
+
+@pytest.mark.parametrize(
+    ("changes", "word"),
+    [
+        ({"rho": -1.0}, "rho"),
+        ({"rho": 0.0}, "rho"),
+        ({"fin_mass": 0.0}, "fin_mass"),
+        ({"timestep": math.nan}, "timestep"),
+        ({"timestep": 0.0}, "timestep"),
+        ({"gravity": -9.81}, "gravity"),
+        ({"fin_mode": "open"}, "fin_mode"),
+        ({"hull_fixed": 1}, "hull_fixed"),
+        ({"rho": math.inf}, "rho"),
+        ({"rho": "1000"}, "rho"),
+    ],
+)
+def test_invalid_top_level_field_raises_naming_it(changes, word):
+    """Contract: an invalid value raises ValueError whose message names the field."""
+    cfg = DuckConfig()
+    with pytest.raises(ValueError, match=word):
+        dataclasses.replace(cfg, **changes)
+
+
+def test_invalid_subconfig_fields_raise_naming_them():
+    """Contract: sub-config validation names the offending field (hull length, stops)."""
+    cfg = DuckConfig()
+    with pytest.raises(ValueError, match="length"):
+        dataclasses.replace(cfg.hull, length=-1.0)
+    with pytest.raises(ValueError, match="buffer_angle"):
+        dataclasses.replace(cfg.stops, buffer_angle=cfg.stops.open_angle)
+    with pytest.raises(ValueError, match="buffer_angle"):
+        StopConfig(buffer_angle=2.0, open_angle=1.0)
+    with pytest.raises(ValueError, match="fin_root"):
+        MechanismConfig(fin_root=0.1)  # fin would stick out below the 16 cm shaft
+    with pytest.raises(ValueError, match="buoyancy_offset"):
+        HullConfig(buoyancy_offset=0.07)  # outside the 12 cm hull
+
+
+def test_stiff_gear_below_two_timesteps_rejected():
+    """Contract: a gear time constant MuJoCo would silently soften (< 2 h) is rejected."""
+    with pytest.raises(ValueError, match="gear_timeconst"):
+        DuckConfig(timestep=0.01, stops=StopConfig(gear_timeconst=0.015))
+    DuckConfig(timestep=0.005, stops=StopConfig(gear_timeconst=0.01))  # exactly 2 h is fine
+
+
+def test_impossible_neutral_buoyancy_rejected():
+    """Archimedes: neutral buoyancy needs m_fins + m_shafts < ρV; else ValueError."""
+    with pytest.raises(ValueError, match="neutral buoyancy"):
+        DuckConfig(fin_mass=2.0)
+
+
+def test_config_is_frozen():
+    """Contract: DuckConfig is immutable (frozen dataclass)."""
+    cfg = DuckConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.rho = 1025.0  # type: ignore[misc]

@@ -1,0 +1,308 @@
+"""DuckSwim-v0: Gymnasium / stable-baselines3 API contracts."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import gymnasium.utils.env_checker
+import numpy as np
+import pytest
+from conftest import ENV_ID
+
+from duck_env import DuckConfig
+
+PER_MECHANISM = ("shaft_angle", "fin_angle", "fin_force", "stop_force", "power")
+SCALAR_INFO = (
+    "time", "x_position", "y_position", "x_velocity", "reward_forward", "reward_ctrl",
+    "hull_drag",
+)
+
+
+def test_gymnasium_env_checker_passes_without_warnings(make_env):
+    """Contract: Gymnasium's env checker (spaces, seeding, determinism) raises no warning."""
+    env = make_env()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym.utils.env_checker.check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_sb3_env_checker_passes_without_warnings(make_env):
+    """Contract: stable-baselines3's env checker accepts the env with no warning."""
+    from stable_baselines3.common.env_checker import check_env
+
+    env = make_env()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, warn=True)
+
+
+def test_make_in_fresh_interpreter_without_prior_import():
+    """Contract: ``gymnasium.make("duck_env:...")`` imports the package itself."""
+    code = (
+        "import sys, gymnasium as gym\n"
+        "assert 'duck_env' not in sys.modules\n"
+        f"env = gym.make({ENV_ID!r})\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "obs, r, te, tr, info = env.step(env.action_space.sample())\n"
+        "print(obs.shape[0], te, tr, info['time'])\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    dim, terminated, truncated, time = result.stdout.split()
+    assert (dim, terminated, truncated) == ("18", "False", "False")
+    assert float(time) == pytest.approx(0.02)  # 4 × 5 ms
+
+
+def _rollout(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    history = [obs]
+    rewards = []
+    for action in actions:
+        obs, reward, terminated, truncated, _ = env.step(action)
+        assert not (terminated or truncated)
+        history.append(obs)
+        rewards.append(reward)
+    return np.array(history), np.array(rewards)
+
+
+def test_seeded_runs_are_bit_identical(make_env):
+    """Contract: same seed + same actions -> bit-identical trajectories (reproducibility);
+    a different seed changes the reset noise."""
+    actions = np.random.default_rng(7).uniform(-1, 1, (60, 2)).astype(np.float32)
+    obs_a, rew_a = _rollout(make_env(), actions, seed=3)
+    obs_b, rew_b = _rollout(make_env(), actions, seed=3)
+    assert np.array_equal(obs_a, obs_b)
+    assert np.array_equal(rew_a, rew_b)
+    obs_c, _ = _rollout(make_env(), actions[:1], seed=4)
+    assert not np.array_equal(obs_a[0], obs_c[0])
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises(make_env, bad):
+    """Contract: NaN/inf actions raise ValueError (they would poison the physics)."""
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.unwrapped.step(np.array([0.0, bad]))
+
+
+def test_wrong_action_shape_raises(make_env):
+    """Contract: the action must have shape (2,)."""
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.unwrapped.step(np.zeros(3))
+
+
+def test_out_of_range_action_is_clipped(make_env):
+    """Contract: finite out-of-range actions act as the nearest bound (|u| ≤ 1 × stall torque)."""
+    big, unit = make_env(), make_env()
+    big.reset(seed=1)
+    unit.reset(seed=1)
+    for a_big, a_unit in (([5.0, -5.0], [1.0, -1.0]), ([-7.0, 0.3], [-1.0, 0.3])):
+        obs_big, r_big, *_ , info_big = big.unwrapped.step(np.array(a_big))
+        obs_unit, r_unit, *_ , info_unit = unit.unwrapped.step(np.array(a_unit))
+        assert np.array_equal(obs_big, obs_unit)
+        assert r_big == r_unit
+        assert np.array_equal(info_big["power"], info_unit["power"])
+    assert np.abs(big.unwrapped.data.ctrl).max() <= 1.0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"frame_skip": 0},
+        {"frame_skip": 2.5},
+        {"episode_seconds": -1.0},
+        {"episode_seconds": np.inf},
+        {"reset_noise_scale": -0.1},
+        {"ctrl_cost_weight": np.nan},
+        {"render_mode": "video"},
+        {"config": {"rho": 1000.0}},
+    ],
+)
+def test_bad_kwargs_raise(kwargs):
+    """Contract: invalid constructor arguments raise ValueError."""
+    with warnings.catch_warnings(), pytest.raises(ValueError):
+        warnings.simplefilter("ignore")  # gym.make's own warning about render_mode
+        gym.make(ENV_ID, **kwargs)
+
+
+@pytest.mark.parametrize("frame_skip", [2, 7])
+def test_truncation_at_episode_seconds(make_env, frame_skip):
+    """Contract: truncation after episode_seconds of simulated time, whatever frame_skip;
+    time advances by dt = frame_skip × timestep per step."""
+    env = make_env(frame_skip=frame_skip, episode_seconds=1.0)
+    dt = env.unwrapped.dt
+    assert dt == pytest.approx(frame_skip * DuckConfig().timestep)
+    env.reset(seed=0)
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+        steps += 1
+        assert not terminated
+        assert info["time"] == pytest.approx(steps * dt, abs=1e-9)
+        if truncated:
+            break
+        assert info["time"] < 1.0
+        assert steps < 1000
+    assert 1.0 - 1e-9 <= info["time"] < 1.0 + dt
+    assert steps == int(np.ceil(1.0 / dt - 1e-9))
+
+
+def test_info_keys_and_shapes_every_step(make_env):
+    """Contract (env docstring): each step's info holds every key; per-mechanism entries
+    are (2,) arrays; reward = reward_forward + reward_ctrl with reward_ctrl =
+    -w·Σa² ≤ 0; x_velocity = Δx/dt."""
+    env = make_env(ctrl_cost_weight=0.01)
+    dt = env.unwrapped.dt
+    _, info = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    x_prev = info["x_position"]
+    for _ in range(20):
+        action = rng.uniform(-1, 1, 2).astype(np.float32)
+        obs, reward, _, _, info = env.step(action)
+        for key in SCALAR_INFO:
+            assert np.isscalar(info[key]) and np.isfinite(info[key]), key
+        for key in PER_MECHANISM:
+            assert np.shape(info[key]) == (2,), key
+            assert np.isfinite(info[key]).all(), key
+        assert info["diverged"] is False
+        assert reward == pytest.approx(info["reward_forward"] + info["reward_ctrl"], abs=1e-12)
+        expected_ctrl = -0.01 * float(np.sum(np.square(action.astype(np.float64))))
+        assert info["reward_ctrl"] == pytest.approx(expected_ctrl, rel=1e-9)
+        assert info["x_velocity"] == pytest.approx((info["x_position"] - x_prev) / dt, rel=1e-9)
+        x_prev = info["x_position"]
+        assert np.array_equal(info["shaft_angle"], obs[10:12])
+        assert np.array_equal(info["fin_angle"], obs[14:16])
+
+
+def test_pickled_env_steps(make_env):
+    """Contract: the env pickles (EzPickle) and the copy is a working, equivalent env."""
+    env = make_env(frame_skip=3, episode_seconds=5.0)
+    env.reset(seed=0)
+    copy = pickle.loads(pickle.dumps(env))
+    try:
+        assert copy.unwrapped.frame_skip == 3 and copy.unwrapped.episode_seconds == 5.0
+        obs_a, _ = env.reset(seed=5)
+        obs_b, _ = copy.reset(seed=5)
+        assert np.array_equal(obs_a, obs_b)
+        step_a = env.step(np.array([0.5, -0.5], np.float32))
+        step_b = copy.step(np.array([0.5, -0.5], np.float32))
+        assert np.array_equal(step_a[0], step_b[0]) and step_a[1] == step_b[1]
+    finally:
+        copy.close()
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_env_steps(mode):
+    """Contract: the env runs under Gymnasium's sync and async vector envs."""
+    envs = gym.make_vec("duck_env/DuckSwim-v0", num_envs=2, vectorization_mode=mode)
+    try:
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (2, 18)
+        for _ in range(3):
+            obs, rewards, terminated, truncated, infos = envs.step(
+                np.array([[1.0, 1.0], [-1.0, -1.0]], np.float32)
+            )
+        assert obs.shape == (2, 18) and np.isfinite(obs).all()
+        assert rewards.shape == (2,) and not terminated.any() and not truncated.any()
+        assert infos["time"] == pytest.approx([0.06, 0.06])
+        # Opposite torques swing the shafts opposite ways.
+        assert obs[0, 12] > 0 > obs[1, 12]
+    finally:
+        envs.close()
+
+
+def test_positions_in_observation(make_env):
+    """Contract: exclude_current_positions_from_observation=False prepends the hull's
+    x, y, z (21 entries) and observation_structure points at them."""
+    env = make_env(exclude_current_positions_from_observation=False)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (21,) and env.observation_space.shape == (21,)
+    structure = env.unwrapped.observation_structure
+    assert structure["hull_position"] == slice(0, 3)
+    assert structure["shaft_angle"] == slice(13, 15)
+    for _ in range(10):
+        obs, *_, info = env.step(np.ones(2, np.float32))
+    assert obs[0] == info["x_position"] and obs[1] == info["y_position"]
+    assert obs[0] != 0.0
+    assert env.observation_space.contains(obs)
+
+
+def test_rgb_render_is_an_image(make_env):
+    """Contract: render_mode='rgb_array' returns an (H, W, 3) uint8 frame of the scene
+    (not blank); headless through MUJOCO_GL=egl."""
+    env = make_env(render_mode="rgb_array", width=96, height=64)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (64, 96, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5.0
+    env.step(np.ones(2, np.float32))
+    assert env.render().shape == (64, 96, 3)
+
+
+def test_long_random_run_stays_finite(make_env):
+    """Stability: 30 s of uniformly random torques keep every observation finite and
+    inside the observation space, with no divergence."""
+    env = make_env(episode_seconds=30.0)
+    env.action_space.seed(11)
+    obs, _ = env.reset(seed=11)
+    steps = 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        steps += 1
+        assert np.isfinite(obs).all() and np.isfinite(reward)
+        assert not terminated and not info["diverged"]
+        if truncated:
+            break
+    assert steps == 1500
+    assert info["time"] == pytest.approx(30.0)
+    assert env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("speed", [2e3, 1e6])
+def test_divergence_terminates_with_finite_observation(make_env, speed):
+    """Contract: a blown-up state (|qvel| > 1e3) ends the episode: terminated=True,
+    info['diverged'], not truncated, reward finite, the last finite observation returned."""
+    u = make_env().unwrapped
+    u.reset(seed=0)
+    obs1, *_ = u.step(np.zeros(2))
+    u.data.qvel[u.sim.index.shaft_dof[0]] = speed
+    obs, reward, terminated, truncated, info = u.step(np.zeros(2))
+    assert terminated is True and truncated is False
+    assert info["diverged"] is True
+    assert np.isfinite(obs).all() and np.isfinite(reward)
+    assert np.array_equal(obs, obs1)
+
+
+def test_divergence_observation_is_a_fresh_array(make_env):
+    """Contract (Gymnasium): every step returns new observation data, not an object
+    shared with an earlier return (checked by Gymnasium's passive env checker)."""
+    env = make_env()
+    obs0, _ = env.reset(seed=0)
+    u = env.unwrapped
+    u.data.qvel[u.sim.index.shaft_dof[0]] = 5e3
+    obs, _, terminated, _, _ = u.step(np.zeros(2))
+    assert terminated
+    assert not np.shares_memory(obs, obs0)
+
+
+def test_nan_state_divergence_reported_cleanly(make_env):
+    """Contract: a NaN state ends the episode as a divergence (terminated, finite obs),
+    without Python warnings (pyproject turns duck_env RuntimeWarnings into errors)."""
+    env = make_env()
+    env.reset(seed=0)
+    u = env.unwrapped
+    u.data.qvel[u.sim.index.shaft_dof[0]] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        obs, _, terminated, _, info = u.step(np.zeros(2))
+    assert terminated and info["diverged"]
+    assert np.isfinite(obs).all()
