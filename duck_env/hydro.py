@@ -95,11 +95,11 @@ def point_added_mass(pos: np.ndarray, direction: np.ndarray, mass: float) -> np.
 
 def skew(vectors: np.ndarray) -> np.ndarray:
     """Cross-product matrices ``[a]×`` (..., 3, 3) with ``[a]× b = a × b``."""
-    a0, a1, a2 = vectors[..., 0], vectors[..., 1], vectors[..., 2]
-    zero = np.zeros_like(a0)
-    return np.stack([zero, -a2, a1, a2, zero, -a0, -a1, a0, zero], -1).reshape(
-        vectors.shape + (3,)
-    )
+    out = np.zeros(vectors.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2] = -vectors[..., 2], vectors[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = vectors[..., 2], -vectors[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -vectors[..., 1], vectors[..., 0]
+    return out
 
 
 def body_transforms(xpos: np.ndarray, xmat: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -107,13 +107,15 @@ def body_transforms(xpos: np.ndarray, xmat: np.ndarray, ref: np.ndarray) -> np.n
 
     A motion vector ``[ω, v_ref]`` (row) becomes the body-frame twist ``[ω, v_origin]``
     as ``m @ T``, since ``v_origin = v_ref + ω × (origin - ref)``. Args: body origins
-    ``xpos`` (..., B, 3), orientations ``xmat`` (..., B, 3, 3), reference points ``ref``.
+    ``xpos`` (..., B, 3), orientations ``xmat`` (..., B, 3, 3), reference points ``ref``
+    (..., B, 3) or broadcastable to it.
     """
-    shifted = skew(xpos - ref) @ xmat  # row ω @ [arm]× = (ω × arm)ᵀ, then to body axes
-    zeros = np.zeros_like(xmat)
-    top = np.concatenate([xmat, shifted], axis=-1)
-    bottom = np.concatenate([zeros, xmat], axis=-1)
-    return np.concatenate([top, bottom], axis=-2)
+    out = np.zeros(xmat.shape[:-2] + (6, 6))
+    out[..., :3, :3] = xmat
+    out[..., 3:, 3:] = xmat
+    # row ω @ [arm]× = (ω × arm)ᵀ, then to body axes
+    out[..., :3, 3:] = skew(xpos - ref) @ xmat
+    return out
 
 
 def body_jacobians(

@@ -18,6 +18,7 @@ count drag twice; :mod:`duck_env.hydro` supplies all hydrodynamic and buoyancy f
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -190,9 +191,18 @@ def _add_visuals(spec: mujoco.MjSpec) -> None:
     spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
 
 
-def build_model(cfg: DuckConfig) -> tuple[mujoco.MjModel, ModelIndex]:
-    """Compile the vehicle of ``cfg`` and return the model with its address table."""
-    model = build_spec(cfg).compile()
+def build_model(
+    cfg: DuckConfig, spec_hook: Callable[[mujoco.MjSpec], None] | None = None
+) -> tuple[mujoco.MjModel, ModelIndex]:
+    """Compile the vehicle of ``cfg`` and return the model with its address table.
+
+    ``spec_hook``, if given, may edit the ``MjSpec`` before compilation (e.g. a test rig
+    adding an equality that prescribes the shafts' motion).
+    """
+    spec = build_spec(cfg)
+    if spec_hook is not None:
+        spec_hook(spec)
+    model = spec.compile()
     return model, index_model(model)
 
 

@@ -5,6 +5,7 @@ This is the only code that steps the simulation; the env, scripts and tests call
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -17,6 +18,15 @@ from duck_env.model import build_model
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up.
 DIVERGENCE_SPEED = 1e3
+
+
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    if len(ids) and (ids == ids[0]).all():
+        return slice(int(ids[0]), int(ids[0]) + 1)  # broadcasts against the bodies
+    return ids
 
 
 class SimulationDiverged(RuntimeError):
@@ -47,17 +57,28 @@ class DuckSim:
         config: the vehicle; defaults to :class:`DuckConfig()`.
         hydrodynamics: ``False`` skips all water forces (plain ``mj_step``), for
             benchmarks and comparisons.
+        spec_hook: optional edit of the ``MjSpec`` before compiling (see
+            :func:`duck_env.model.build_model`).
     """
 
-    def __init__(self, config: DuckConfig | None = None, *, hydrodynamics: bool = True):
+    def __init__(
+        self,
+        config: DuckConfig | None = None,
+        *,
+        hydrodynamics: bool = True,
+        spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+    ):
         self.config = config if config is not None else DuckConfig()
-        self.model, self.index = build_model(self.config)
+        self.model, self.index = build_model(self.config, spec_hook)
         self.data = mujoco.MjData(self.model)
         self.tables = build_hydro_tables(self.config, self.model, self.index)
         self.hydrodynamics = hydrodynamics
-        # Dense (row, col) of each stored entry of MuJoCo's CSR inertia matrix data.M.
-        self._m_rows = np.repeat(np.arange(self.model.nv), self.model.M_rownnz)
-        self._m_cols = self.model.M_colind.copy()
+        # Flat dense index of each stored entry of MuJoCo's CSR inertia matrix data.M.
+        nv = self.model.nv
+        self._m_index = np.repeat(np.arange(nv), self.model.M_rownnz) * nv + self.model.M_colind
+        # Views instead of copies where the hydro bodies (and their roots) are contiguous.
+        self._bodies = _as_slice(self.tables.body_ids)
+        self._roots = _as_slice(self.tables.root_ids)
         self.last_hydro: HydroState | None = None
         if hydrodynamics:
             self._calibrate_constraint_weights()
@@ -145,9 +166,9 @@ class DuckSim:
 
     def _apply_hydrodynamics(self) -> None:
         model, data, tables = self.model, self.data, self.tables
-        xpos = data.xpos[tables.body_ids]
-        xmat = data.xmat[tables.body_ids].reshape(-1, 3, 3)
-        ref = data.subtree_com[tables.root_ids]
+        xpos = data.xpos[self._bodies]
+        xmat = data.xmat[self._bodies].reshape(-1, 3, 3)
+        ref = data.subtree_com[self._roots]
         transforms = hydro.body_transforms(xpos, xmat, ref)
         jac = hydro.body_jacobians(transforms, data.cdof, tables.dof_mask)
         twists = data.qvel @ jac
@@ -160,7 +181,7 @@ class DuckSim:
         # Implicit added mass, and drag damping linearized implicitly (as MuJoCo's own
         # implicit damping): fold M_a + h·D into the inertia matrix, then refactor.
         body_matrices = tables.added_mass + model.opt.timestep * damping
-        data.M[:] += hydro.generalized_inertia(jac, body_matrices)[self._m_rows, self._m_cols]
+        data.M[:] += hydro.generalized_inertia(jac, body_matrices).ravel()[self._m_index]
         mujoco.mj_factorM(model, data)
         self.last_hydro = HydroState(
             jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias
@@ -168,9 +189,5 @@ class DuckSim:
 
     def state_is_sane(self) -> bool:
         """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""
-        qvel = self.data.qvel
-        return bool(
-            np.isfinite(self.data.qpos).all()
-            and np.isfinite(qvel).all()
-            and np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED
-        )
+        # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
+        return bool(np.abs(self.data.qvel).max(initial=0.0) < DIVERGENCE_SPEED)

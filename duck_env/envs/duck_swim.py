@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -150,6 +151,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             exclude_current_positions_from_observation
         )
         self._rest_qpos = self.sim.rest_qpos()
+        # Called with the DuckSim after every physics substep (e.g. to record impacts at
+        # full time resolution); see scripts/reproduce_paper.py.
+        self.substep_callbacks: list[Callable[[DuckSim], None]] = []
         self._last_obs: np.ndarray | None = None
 
         self.observation_space = self._observation_space()
@@ -243,6 +247,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             for _ in range(self.frame_skip):
                 self.sim.step()
                 energy += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
+                for callback in self.substep_callbacks:
+                    callback(self.sim)
         except SimulationDiverged:
             diverged = True
         power = energy / self.frame_skip
