@@ -38,7 +38,7 @@ def _check_range(
     hi_ok = value < high if high_open else value <= high
     if not (lo_ok and hi_ok):
         lb = "(" if low_open else "["
-        hb = ")" if high_open else "]"
+        hb = ")" if high_open or math.isinf(high) else "]"
         raise ValueError(f"{label}={value!r} is outside the allowed range {lb}{low}, {high}{hb}")
 
 
@@ -204,8 +204,11 @@ class DuckConfig:
     gravity: float = 9.81
     """Gravitational acceleration (m/s²)."""
     timestep: float = 0.005
-    """Physics time step (s), chosen by the convergence study in
-    ``tests/test_convergence.py``: halving it changes the 30-s baseline distance < 2%."""
+    """Physics time step (s), chosen by the convergence study (``tests/test_convergence.py``,
+    ``scripts/convergence_study.py``): halving it to 2.5 ms changes the 30-s distance of
+    the paper's drive by +1.65% (t0 = 1 s) and +1.23% (t0 = 2 s). Finer steps converge
+    at first order towards values ~3% above (t0 = 1 s) and ~6% below (t0 = 2 s) those
+    at 5 ms; 5 ms is the largest step that passes and keeps ≥ 2,000 env steps/s."""
     hull: HullConfig = field(default_factory=HullConfig)
     mechanism: MechanismConfig = field(default_factory=MechanismConfig)
     stops: StopConfig = field(default_factory=StopConfig)
