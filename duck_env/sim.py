@@ -84,18 +84,23 @@ class DuckSim:
             self._calibrate_constraint_weights()
         self.reset()
 
+    def _kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Orientations (B, 3, 3), Plücker transforms (B, 6, 6) and body Jacobians
+        (B, nv, 6) of the hydro bodies, from the kinematics already in ``data``."""
+        data = self.data
+        xmat = data.xmat[self._bodies].reshape(-1, 3, 3)
+        transforms = hydro.body_transforms(
+            data.xpos[self._bodies], xmat, data.subtree_com[self._roots]
+        )
+        return xmat, transforms, hydro.body_jacobians(transforms, data.cdof, self.tables.dof_mask)
+
     def full_inertia(self) -> np.ndarray:
         """Dense joint-space inertia (nv, nv) at the current state: rigid plus added mass."""
-        model, data, tables = self.model, self.data, self.tables
+        model, data = self.model, self.data
         mujoco.mj_forward(model, data)
         rigid = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, data, rigid)
-        transforms = hydro.body_transforms(
-            data.xpos[tables.body_ids], data.xmat[tables.body_ids].reshape(-1, 3, 3),
-            data.subtree_com[tables.root_ids],
-        )
-        jac = hydro.body_jacobians(transforms, data.cdof, tables.dof_mask)
-        return rigid + hydro.generalized_inertia(jac, tables.added_mass)
+        return rigid + hydro.generalized_inertia(self._kinematics()[2], self.tables.added_mass)
 
     def _calibrate_constraint_weights(self) -> None:
         """Size the constraints' softness by the inertia the water gives them.
@@ -109,7 +114,8 @@ class DuckSim:
         model, data = self.model, self.data
         data.qpos[:] = self.rest_qpos()
         data.qvel[:] = 0.0
-        inverse_diag = np.diag(np.linalg.inv(self.full_inertia()))
+        inverse = np.linalg.inv(self.full_inertia())
+        inverse_diag = np.diag(inverse)
         weights = inverse_diag.copy()
         for joint in range(model.njnt):
             dof = model.jnt_dofadr[joint]
@@ -117,7 +123,6 @@ class DuckSim:
                 weights[dof:dof + 3] = inverse_diag[dof:dof + 3].mean()
                 weights[dof + 3:dof + 6] = inverse_diag[dof + 3:dof + 6].mean()
         model.dof_invweight0[:] = weights
-        inverse = np.linalg.inv(self.full_inertia())
         for tendon in range(model.ntendon):
             jac = np.zeros(model.nv)
             start = model.tendon_adr[tendon]
@@ -166,11 +171,7 @@ class DuckSim:
 
     def _apply_hydrodynamics(self) -> None:
         model, data, tables = self.model, self.data, self.tables
-        xpos = data.xpos[self._bodies]
-        xmat = data.xmat[self._bodies].reshape(-1, 3, 3)
-        ref = data.subtree_com[self._roots]
-        transforms = hydro.body_transforms(xpos, xmat, ref)
-        jac = hydro.body_jacobians(transforms, data.cdof, tables.dof_mask)
+        xmat, transforms, jac = self._kinematics()
         twists = data.qvel @ jac
         bias_com = tables.dof_mask @ (data.cdof_dot * data.qvel[:, None])
         bias_accel = (bias_com[:, None, :] @ transforms)[:, 0]
