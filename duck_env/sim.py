@@ -20,6 +20,40 @@ from duck_env.model import build_model
 DIVERGENCE_SPEED = 1e3
 
 
+def hydrodynamic_loads(
+    tables: hydro.HydroTables,
+    timestep: float,
+    xpos: np.ndarray,
+    xmat: np.ndarray,
+    ref: np.ndarray,
+    cdof: np.ndarray,
+    cdof_dot: np.ndarray,
+    qvel: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, HydroState]:
+    """Water loads of one substep, for one simulation or a batch (leading axes ``...``).
+
+    Args: the hydro bodies' origins ``xpos`` (..., B, 3) and orientations ``xmat``
+    (..., B, 3, 3), the point MuJoCo's ``cdof``/``cvel`` refer to ``ref`` (..., B, 3),
+    ``cdof`` and ``cdof_dot`` (..., nv, 6) and ``qvel`` (..., nv), all as left by
+    ``mj_step1``. Returns the explicit generalized force (..., nv) — drag, buoyancy and
+    the velocity-product added-mass terms — the matrix (..., nv, nv) to add to the
+    joint-space inertia — added mass plus ``h·D``, the drag's damping linearized
+    implicitly as MuJoCo's own implicit damping — and the per-body state for diagnostics.
+    """
+    transforms = hydro.body_transforms(xpos, xmat, ref)
+    jac = hydro.body_jacobians(transforms, cdof, tables.dof_mask)
+    twists = (qvel[..., None, None, :] @ jac)[..., 0, :]
+    bias_com = tables.dof_mask @ (cdof_dot * qvel[..., :, None])
+    bias_accel = (bias_com[..., None, :] @ transforms)[..., 0, :]
+    _, drag, damping = hydro.drag_point_forces(twists, tables)
+    buoyancy = hydro.buoyancy_wrenches(xmat, tables)
+    am_bias = hydro.added_mass_bias(twists, bias_accel, tables)
+    qfrc = hydro.generalized_force(jac, drag + buoyancy + am_bias)
+    inertia = hydro.generalized_inertia(jac, tables.added_mass + timestep * damping)
+    state = HydroState(jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias)
+    return qfrc, inertia, state
+
+
 def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
     """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
     if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
@@ -170,23 +204,15 @@ class DuckSim:
             )
 
     def _apply_hydrodynamics(self) -> None:
-        model, data, tables = self.model, self.data, self.tables
-        xmat, transforms, jac = self._kinematics()
-        twists = data.qvel @ jac
-        bias_com = tables.dof_mask @ (data.cdof_dot * data.qvel[:, None])
-        bias_accel = (bias_com[:, None, :] @ transforms)[:, 0]
-        _, drag, damping = hydro.drag_point_forces(twists, tables)
-        buoyancy = hydro.buoyancy_wrenches(xmat, tables)
-        am_bias = hydro.added_mass_bias(twists, bias_accel, tables)
-        data.qfrc_applied[:] = hydro.generalized_force(jac, drag + buoyancy + am_bias)
-        # Implicit added mass, and drag damping linearized implicitly (as MuJoCo's own
-        # implicit damping): fold M_a + h·D into the inertia matrix, then refactor.
-        body_matrices = tables.added_mass + model.opt.timestep * damping
-        data.M[:] += hydro.generalized_inertia(jac, body_matrices).ravel()[self._m_index]
-        mujoco.mj_factorM(model, data)
-        self.last_hydro = HydroState(
-            jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias
+        model, data = self.model, self.data
+        qfrc, inertia, self.last_hydro = hydrodynamic_loads(
+            self.tables, model.opt.timestep, data.xpos[self._bodies],
+            data.xmat[self._bodies].reshape(-1, 3, 3), data.subtree_com[self._roots],
+            data.cdof, data.cdof_dot, data.qvel,
         )
+        data.qfrc_applied[:] = qfrc
+        data.M[:] += inertia.ravel()[self._m_index]
+        mujoco.mj_factorM(model, data)
 
     def state_is_sane(self) -> bool:
         """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""
