@@ -1,53 +1,80 @@
-"""Forces people want to look at, read off the last substep (never fed back into physics)."""
+"""Forces people want to look at, read off the last substep (never fed back into physics).
+
+The array functions accept a leading batch axis, for the native vector env; the
+``DuckSim`` wrappers serve the single env, scripts and tests.
+"""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-from duck_env.sim import DuckSim
+from duck_env.hydro import HydroTables
+from duck_env.model import ModelIndex
+from duck_env.sim import DuckSim, HydroState
 
 
-def _rows(sim: DuckSim, bodies: np.ndarray) -> np.ndarray:
+def _rows(tables: HydroTables, bodies: np.ndarray) -> np.ndarray:
     """Positions of MuJoCo ``bodies`` in the hydro tables."""
-    return np.searchsorted(sim.tables.body_ids, bodies)
+    return np.searchsorted(tables.body_ids, bodies)
+
+
+def fin_thrust(
+    tables: HydroTables, index: ModelIndex, xmat: np.ndarray, qacc: np.ndarray,
+    state: HydroState,
+) -> np.ndarray:
+    """Hydrodynamic force (..., 2) (N) on each fin pair (left, right) along the hull axis.
+
+    Morison drag plus the added-mass reaction of the substep that ``state`` and ``qacc``
+    (..., nv) belong to; buoyancy excluded. ``xmat`` (..., nbody, 9) of MuJoCo data.
+    """
+    wrench = state.drag + state.added_mass(qacc, tables)
+    lead = qacc.shape[:-1]
+    hull_x = xmat[..., index.hull_body, :].reshape(lead + (3, 3))[..., :, 0]
+    bodies = np.concatenate([index.fin_a_bodies, index.fin_b_bodies])  # aL, aR, bL, bR
+    rot = xmat[..., bodies, :].reshape(lead + (4, 3, 3))
+    force_world = (rot @ wrench[..., _rows(tables, bodies), 3:, None])[..., 0]
+    thrust = (force_world @ hull_x[..., :, None])[..., 0]
+    return thrust.reshape(lead + (2, 2)).sum(axis=-2)
+
+
+def hull_axial_drag(tables: HydroTables, index: ModelIndex, state: HydroState) -> np.ndarray:
+    """Morison drag (N) on the hull along its own axis; negative when resisting motion."""
+    return state.drag[..., _rows(tables, np.array([index.hull_body]))[0], 3]
 
 
 def fin_forces(sim: DuckSim) -> np.ndarray:
-    """Hydrodynamic force (N) on each fin pair (left, right) along the hull's forward axis.
-
-    Morison drag plus added-mass reaction of the last substep; buoyancy excluded.
-    """
-    hydro_state, data, ix = sim.last_hydro, sim.data, sim.index
-    if hydro_state is None:
+    """:func:`fin_thrust` of a ``DuckSim``'s last substep (zeros before the first)."""
+    if sim.last_hydro is None:
         return np.zeros(2)
-    wrench = hydro_state.drag + hydro_state.added_mass(data.qacc, sim.tables)
-    hull_x = data.xmat[ix.hull_body].reshape(3, 3)[:, 0]
-    bodies = np.concatenate([ix.fin_a_bodies, ix.fin_b_bodies])  # (a_left, a_right, b_l, b_r)
-    rot = data.xmat[bodies].reshape(-1, 3, 3)
-    force_world = (rot @ wrench[_rows(sim, bodies), 3:, None])[..., 0]
-    return (force_world @ hull_x).reshape(2, 2).sum(axis=0)
+    return fin_thrust(sim.tables, sim.index, sim.data.xmat, sim.data.qacc, sim.last_hydro)
 
 
 def hull_drag(sim: DuckSim) -> float:
-    """Morison drag (N) on the hull along its own axis; negative when resisting motion."""
+    """:func:`hull_axial_drag` of a ``DuckSim``'s last substep (0 before the first)."""
     if sim.last_hydro is None:
         return 0.0
-    return float(sim.last_hydro.drag[_rows(sim, np.array([sim.index.hull_body]))[0], 3])
+    return float(hull_axial_drag(sim.tables, sim.index, sim.last_hydro))
 
 
 def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right)."""
+    return stop_torques(sim.model, sim.index, sim.data)
+
+
+def stop_torques(
+    model: mujoco.MjModel, index: ModelIndex, data: mujoco.MjData
+) -> tuple[np.ndarray, np.ndarray]:
     """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right).
 
     Each is the force of a limit on the tendon (θa + θb)/2, i.e. the torque about the
     pair's mean angle; half of it acts on each fin hinge.
     """
-    data, ix = sim.data, sim.index
     n = data.nefc
     is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
     # slot of each tendon: bar left, bar right, buffer left, buffer right
-    slot = np.full(sim.model.ntendon, 4)
-    slot[np.concatenate([ix.bar_tendons, ix.buffer_tendons])] = np.arange(4)
+    slot = np.full(model.ntendon, 4)
+    slot[np.concatenate([index.bar_tendons, index.buffer_tendons])] = np.arange(4)
     totals = np.bincount(slot[data.efc_id[:n][is_limit]],
                          weights=np.abs(data.efc_force[:n][is_limit]), minlength=5)
     return totals[0:2], totals[2:4]

@@ -11,7 +11,8 @@ from gymnasium import spaces, utils
 
 from duck_env.config import DuckConfig
 from duck_env.diagnostics import step_diagnostics
-from duck_env.sim import DIVERGENCE_SPEED, DuckSim, SimulationDiverged
+from duck_env.observation import observation, observation_space, observation_structure
+from duck_env.sim import DuckSim, SimulationDiverged
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
@@ -156,18 +157,12 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.substep_callbacks: list[Callable[[DuckSim], None]] = []
         self._last_obs: np.ndarray | None = None
 
-        self.observation_space = self._observation_space()
-        offset = 0 if exclude_current_positions_from_observation else 3
-        # Index of each named quantity in the observation vector (cf. Gymnasium v5 envs).
-        self.observation_structure = {
-            name: slice(offset + start, offset + stop)
-            for name, (start, stop) in {
-                "hull_position": (-3, 0), "hull_quat": (0, 4), "hull_velocity": (4, 7),
-                "hull_angular_velocity": (7, 10), "shaft_angle": (10, 12),
-                "shaft_velocity": (12, 14), "fin_angle": (14, 16), "fin_velocity": (16, 18),
-            }.items()
-            if offset or name != "hull_position"
-        }
+        self.observation_space = observation_space(
+            not exclude_current_positions_from_observation, self.episode_seconds
+        )
+        self.observation_structure = observation_structure(
+            not exclude_current_positions_from_observation
+        )
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.metadata = {**self.metadata, "render_fps": int(np.round(1.0 / self.dt))}
 
@@ -176,19 +171,6 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.camera_name = camera_name
         self.mujoco_renderer = None
 
-    def _observation_space(self) -> spaces.Box:
-        # Finite bounds: DuckSim ends the episode (diverged) before any |qvel| reaches
-        # DIVERGENCE_SPEED, and a free-joint linear velocity is at most √3 times that.
-        speed = DIVERGENCE_SPEED
-        high = np.concatenate([
-            np.ones(4), np.full(3, 2 * speed), np.full(3, speed), np.full(2, np.pi),
-            np.full(2, speed), np.full(2, np.pi), np.full(2, speed),
-        ])
-        if not self._exclude_current_positions_from_observation:
-            reach = 1.0 + 2 * speed * self.episode_seconds
-            high = np.concatenate([np.full(3, reach), high])
-        return spaces.Box(-high, high, dtype=np.float64)
-
     @property
     def dt(self) -> float:
         """Control step (s): ``frame_skip`` × ``config.timestep``."""
@@ -196,22 +178,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
 
     # Observation -----------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
-        data, ix = self.data, self.sim.index
-        if ix.hull_free:
-            quat = data.qpos[3:7]
-            rot = data.xmat[ix.hull_body].reshape(3, 3)
-            lin_vel = rot.T @ data.qvel[0:3]  # free-joint linear velocity is in world axes
-            ang_vel = data.qvel[3:6]  # free-joint angular velocity is in the body frame
-        else:
-            quat, lin_vel, ang_vel = np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
-        parts = [
-            quat, lin_vel, ang_vel,
-            data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
-            data.qpos[ix.fin_a_qpos], data.qvel[ix.fin_a_dof],
-        ]
-        if not self._exclude_current_positions_from_observation:
-            parts.insert(0, data.xpos[ix.hull_body])
-        return np.concatenate(parts).astype(np.float64)
+        data = self.data
+        return observation(self.sim.index, data.qpos, data.qvel, data.xpos, data.xmat,
+                           not self._exclude_current_positions_from_observation)
 
     # Gymnasium API ---------------------------------------------------------------
     def reset(
