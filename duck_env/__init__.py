@@ -17,6 +17,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="duck_env.envs.duck_swim:DuckSwimEnv",
+        vector_entry_point="duck_env.envs.duck_swim_vector:DuckSwimVectorEnv",
         max_episode_steps=None,  # the env truncates itself at episode_seconds
     )
 

@@ -23,6 +23,35 @@ DEFAULT_CAMERA_CONFIG = {
 }
 
 
+def check_env_arguments(
+    config: DuckConfig, frame_skip: int, episode_seconds: float, reset_noise_scale: float,
+    forward_reward_weight: float, ctrl_cost_weight: float,
+) -> None:
+    """Raise ``ValueError`` naming the first invalid env argument and its allowed range."""
+    if not isinstance(config, DuckConfig):
+        raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
+    if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
+        raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+    if not (np.isfinite(episode_seconds) and episode_seconds > 0):
+        raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
+    if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
+        raise ValueError(f"reset_noise_scale must be >= 0, got {reset_noise_scale!r}")
+    for name, value in (("forward_reward_weight", forward_reward_weight),
+                        ("ctrl_cost_weight", ctrl_cost_weight)):
+        if not np.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+
+
+def check_action(action: np.ndarray) -> np.ndarray:
+    """The action as float64 (2,) clipped to [-1, 1]; ``ValueError`` if NaN, inf or misshaped."""
+    action = np.asarray(action, dtype=np.float64).reshape(-1)
+    if action.shape != (2,):
+        raise ValueError(f"action must have shape (2,), got {action.shape}")
+    if not np.isfinite(action).all():
+        raise ValueError(f"action must be finite (allowed range [-1, 1]), got {action}")
+    return np.clip(action, -1.0, 1.0)
+
+
 class DuckSwimEnv(gym.Env, utils.EzPickle):
     r"""
     ## Description
@@ -123,18 +152,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             height, camera_name,
         )
         config = DuckConfig() if config is None else config
-        if not isinstance(config, DuckConfig):
-            raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
-        if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
-            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
-        if not (np.isfinite(episode_seconds) and episode_seconds > 0):
-            raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
-        if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
-            raise ValueError(f"reset_noise_scale must be >= 0, got {reset_noise_scale!r}")
-        for name, value in (("forward_reward_weight", forward_reward_weight),
-                            ("ctrl_cost_weight", ctrl_cost_weight)):
-            if not np.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value!r}")
+        check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
+                            forward_reward_weight, ctrl_cost_weight)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -201,12 +220,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         return self._last_obs, self._info(np.zeros(2), 0.0, 0.0, 0.0, False)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = np.asarray(action, dtype=np.float64).reshape(-1)
-        if action.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
-        if not np.isfinite(action).all():
-            raise ValueError(f"action must be finite (allowed range [-1, 1]), got {action}")
-        action = np.clip(action, -1.0, 1.0)
+        action = check_action(action)
         data, ix = self.data, self.sim.index
         x_before = data.xpos[ix.hull_body, 0]
         data.ctrl[:] = action

@@ -1,0 +1,94 @@
+"""The native vector env against N single envs: same physics, seeds and autoreset."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import ENV_ID
+
+from duck_env.envs.duck_swim_vector import DuckSwimVectorEnv
+
+INFO_KEYS = ("fin_force", "stop_force", "power", "hull_drag", "x_position", "time", "fin_angle")
+
+
+def _single_envs(n: int, **kwargs):
+    return [gym.make(ENV_ID, **kwargs) for _ in range(n)]
+
+
+def test_make_vec_returns_native_vector_env():
+    """Registration contract: vector_entry_point gives the batched VectorEnv."""
+    venv = gym.make_vec("duck_env/DuckSwim-v0", num_envs=4,
+                        vectorization_mode="vector_entry_point")
+    assert isinstance(venv.unwrapped, DuckSwimVectorEnv)
+    assert venv.observation_space.shape == (4, 18)
+    assert venv.action_space.shape == (4, 2)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    venv.close()
+
+
+def test_trajectories_equal_single_envs_bitwise_through_autoreset():
+    """Determinism across implementations: with seeds s+i and the same actions, every
+    observation, reward, flag and info entry equals that of N single envs bit for bit,
+    through two next-step autoresets (episode 0.5 s)."""
+    n, seed = 3, 10
+    venv = DuckSwimVectorEnv(num_envs=n, episode_seconds=0.5)
+    envs = _single_envs(n, episode_seconds=0.5)
+    obs, _ = venv.reset(seed=seed)
+    assert np.array_equal(obs, np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]))
+    rng = np.random.default_rng(0)
+    pending = [False] * n
+    resets = 0
+    for _ in range(60):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        obs, rewards, terminated, truncated, info = venv.step(actions)
+        for i, env in enumerate(envs):
+            if pending[i]:
+                single_obs, single_info = env.reset()
+                reward, term, trunc, pending[i] = 0.0, False, False, False
+                resets += 1
+            else:
+                single_obs, reward, term, trunc, single_info = env.step(actions[i])
+                pending[i] = term or trunc
+            assert np.array_equal(obs[i], single_obs)
+            assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc)
+            for key in INFO_KEYS:
+                assert np.array_equal(info[key][i], single_info[key]), key
+                assert info[f"_{key}"][i]
+    assert resets == 2 * n
+
+
+def test_per_env_seeds_differ_and_repeat():
+    """Seeding: reset(seed=s) gives sub-env i the stream of seed s+i, so sub-envs differ
+    from each other and the same seed repeats exactly."""
+    venv = DuckSwimVectorEnv(num_envs=2)
+    first, _ = venv.reset(seed=5)
+    again, _ = venv.reset(seed=5)
+    assert np.array_equal(first, again)
+    assert not np.array_equal(first[0], first[1])
+
+
+def test_bad_action_raises_and_out_of_range_clips():
+    """Input contract: NaN in any sub-env's action raises; 5.0 acts as 1.0."""
+    venv = DuckSwimVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.array([[0.0, np.nan], [0.0, 0.0]]))
+    a, b = DuckSwimVectorEnv(num_envs=2), DuckSwimVectorEnv(num_envs=2)
+    a.reset(seed=0)
+    b.reset(seed=0)
+    assert np.array_equal(a.step(np.full((2, 2), 5.0))[0], b.step(np.ones((2, 2)))[0])
+
+
+def test_diverged_sub_env_terminates_alone():
+    """Divergence contract: one blown-up vehicle ends its own episode with
+    info['diverged'] and a finite observation; the others keep swimming."""
+    venv = DuckSwimVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    venv.batch.datas[1].qvel[6] = 1e6
+    obs, _, terminated, truncated, info = venv.step(np.zeros((2, 2)))
+    assert terminated.tolist() == [False, True]
+    assert info["diverged"].tolist() == [False, True]
+    assert np.isfinite(obs).all()
+    obs, rewards, terminated, truncated, _ = venv.step(np.zeros((2, 2)))  # autoreset of 1
+    assert not terminated.any() and rewards[1] == 0.0 and np.isfinite(obs).all()
