@@ -92,3 +92,47 @@ def test_diverged_sub_env_terminates_alone():
     assert np.isfinite(obs).all()
     obs, rewards, terminated, truncated, _ = venv.step(np.zeros((2, 2)))  # autoreset of 1
     assert not terminated.any() and rewards[1] == 0.0 and np.isfinite(obs).all()
+
+
+def test_sb3_adapter_matches_dummy_vec_env():
+    """SB3 semantics (same-step reset, terminal_observation, TimeLimit.truncated): the
+    adapter over the native env equals SB3's DummyVecEnv of single envs bit for bit."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.native_vec_env import DuckSwimSB3VecEnv
+
+    n = 3
+    reference = DummyVecEnv([lambda: gym.make(ENV_ID, episode_seconds=0.5)] * n)
+    native = DuckSwimSB3VecEnv(n, episode_seconds=0.5)
+    reference.seed(3)
+    native.seed(3)
+    assert np.array_equal(reference.reset(), native.reset())
+    rng = np.random.default_rng(1)
+    finished = 0
+    for _ in range(60):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        ref, nat = reference.step(actions), native.step(actions)
+        for a, b in zip(ref[:3], nat[:3], strict=True):
+            assert np.array_equal(a, b)
+        for i in np.flatnonzero(ref[2]):
+            finished += 1
+            assert np.array_equal(ref[3][i]["terminal_observation"],
+                                  nat[3][i]["terminal_observation"])
+            assert nat[3][i]["TimeLimit.truncated"] is True
+    assert finished == 2 * n
+
+
+def test_sb3_ppo_learns_on_adapter():
+    """Integration: PPO with VecNormalize runs 2,048 steps on the adapter and its policy
+    outputs finite actions."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.native_vec_env import DuckSwimSB3VecEnv
+
+    env = VecNormalize(DuckSwimSB3VecEnv(4, episode_seconds=2.0))
+    model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=2, seed=0, verbose=0)
+    model.learn(2048)
+    assert model.num_timesteps == 2048
+    actions, _ = model.predict(env.reset(), deterministic=True)
+    assert actions.shape == (4, 2) and np.isfinite(actions).all()

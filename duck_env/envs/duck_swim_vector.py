@@ -101,6 +101,16 @@ class DuckSwimVectorEnv(VectorEnv):
         zeros = np.zeros(self.num_envs)
         return obs, self._info(np.zeros((self.num_envs, 2)), zeros, zeros, zeros)
 
+    def reset_at(self, ids: np.ndarray) -> np.ndarray:
+        """Reset sub-envs ``ids`` now (same-step autoreset, as SB3 expects) and return the
+        whole batch's observations; their pending next-step autoreset is cancelled."""
+        for i in ids:
+            self._reset_one(i)
+        self._autoreset[ids] = False
+        obs = self._observe()
+        self._last_obs[ids] = obs[ids]
+        return obs
+
     def _reset_one(self, i: int) -> None:
         # The same draws in the same order as DuckSwimEnv.reset.
         ix, scale, rng = self.batch.index, self._reset_noise_scale, self._rngs[i]

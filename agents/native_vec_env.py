@@ -1,0 +1,72 @@
+"""stable-baselines3 ``VecEnv`` over the native batched ``DuckSwimVectorEnv``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from duck_env.envs.duck_swim_vector import DuckSwimVectorEnv
+
+
+class DuckSwimSB3VecEnv(VecEnv):
+    """SB3 view of ``num_envs`` vehicles stepped in one process with batched hydrodynamics.
+
+    SB3 resets a finished sub-env in the same step: the returned observation is the new
+    episode's first, and the final one is in ``infos[i]["terminal_observation"]``.
+    Keyword arguments go to :class:`DuckSwimVectorEnv`.
+    """
+
+    def __init__(self, num_envs: int, **env_kwargs: Any):
+        self.venv = DuckSwimVectorEnv(num_envs=num_envs, **env_kwargs)
+        self._actions: np.ndarray | None = None
+        super().__init__(num_envs, self.venv.single_observation_space,
+                         self.venv.single_action_space)
+
+    def reset(self) -> np.ndarray:
+        seeds = [s for s in self._seeds]
+        obs, info = self.venv.reset(seed=None if all(s is None for s in seeds) else seeds)
+        self.reset_infos = self._split(info)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        infos = self._split(info)
+        done = terminated | truncated
+        ids = np.flatnonzero(done)
+        if len(ids):
+            for i in ids:
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            obs = self.venv.reset_at(ids)
+        return obs, rewards.astype(np.float32), done, infos
+
+    def _split(self, info: dict[str, Any]) -> list[dict[str, Any]]:
+        keys = [k for k in info if not k.startswith("_")]
+        return [{k: info[k][i] for k in keys} for i in range(self.num_envs)]
+
+    # attribute access: every sub-env shares one DuckSwimVectorEnv
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self.venv, attr_name)] * len(self._get_indices(indices))
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        return [getattr(self.venv, method_name)(*args, **kwargs)
+                for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False] * len(self._get_indices(indices))
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_images(self):
+        raise NotImplementedError("the native vector env does not render")
