@@ -1,0 +1,143 @@
+"""``load_policy``: a trained SB3 model with its normalization, as a baseline-like policy."""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.env_access import env_attribute
+from agents.wrappers import clock_features
+
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+CONFIG_FILE = "config.yaml"
+
+
+class TrainedPolicy:
+    """A stable-baselines3 model that acts on raw ``DuckSwim-v0`` observations.
+
+    ``predict`` has the signature of :class:`agents.SinusoidalPolicy` (and SB3's): it
+    takes an observation (obs_dim,) or a batch (n, obs_dim), applies the training run's
+    VecNormalize observation statistics (frozen), appends the clock features if the model
+    was trained with :class:`agents.wrappers.ClockObservation`, and returns the action(s)
+    and the new state: each episode's clock (s since reset), as the baseline's.
+    """
+
+    def __init__(self, model: Any, vecnormalize: Any | None, dt: float,
+                 clock_period: float | None = None, config: dict[str, Any] | None = None,
+                 path: str | None = None):
+        self.model = model
+        self.vecnormalize = vecnormalize
+        self.dt = float(dt)
+        self.clock_period = clock_period
+        self.config = config or {}
+        self.path = path
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        obs = np.asarray(observation, dtype=np.float64)
+        batched = obs.ndim == 2
+        obs = np.atleast_2d(obs)
+        clock = np.zeros(len(obs)) if state is None else np.array(state, dtype=float).reshape(-1)
+        if episode_start is not None:
+            clock = np.where(np.asarray(episode_start, dtype=bool).reshape(-1), 0.0, clock)
+        if self.clock_period is not None:
+            obs = np.concatenate([obs, clock_features(clock, self.clock_period)], axis=1)
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(obs)
+        action, _ = self.model.predict(obs, deterministic=deterministic)
+        action = np.asarray(action, dtype=np.float32)
+        return (action if batched else action[0]), clock + self.dt
+
+
+def _locate(path: Path) -> tuple[Path, Path | None, Path | None]:
+    """(model zip, VecNormalize pkl or None, config yaml or None) for a folder or a zip."""
+    if path.is_dir():
+        model = path / MODEL_FILE
+        if not model.exists():
+            zips = sorted(path.glob("*.zip"))
+            if len(zips) != 1:
+                raise FileNotFoundError(f"{path}: expected {MODEL_FILE} (or exactly one .zip)")
+            model = zips[0]
+        folder = path
+    else:
+        model = path if path.suffix == ".zip" else path.with_suffix(".zip")
+        if not model.exists():
+            raise FileNotFoundError(f"no model at {path}")
+        folder = model.parent
+    candidates = [folder / VECNORM_FILE]
+    # A CheckpointCallback pair: rl_model_1000_steps.zip + rl_model_vecnormalize_1000_steps.pkl
+    if model.name.startswith("rl_model_"):
+        candidates.insert(0, folder / model.name.replace("rl_model_", "rl_model_vecnormalize_")
+                          .replace(".zip", ".pkl"))
+    vecnorm = next((c for c in candidates if c.exists()), None)
+    config = folder / CONFIG_FILE
+    if not config.exists() and (folder.parent / CONFIG_FILE).exists():
+        config = folder.parent / CONFIG_FILE  # a checkpoint inside a run folder
+    return model, vecnorm, config if config.exists() else None
+
+
+def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu") -> TrainedPolicy:
+    """Load a trained model with its VecNormalize statistics.
+
+    Args:
+        path: a policy folder (``model.zip``, ``vecnormalize.pkl``, ``config.yaml``, as
+            written by ``duck-train`` into ``<run>/best``, ``<run>/final`` and
+            ``agents/pretrained/ppo_duckswim_v0``), or a model ``.zip`` (a checkpoint's
+            ``rl_model_vecnormalize_<n>_steps.pkl`` or a ``vecnormalize.pkl`` beside it is
+            used).
+        env: the env it will act in (a DuckSwim-v0 env, wrapper or vector env); gives the
+            control step for the clock and is checked against the model's observation
+            size. ``None``: the config's frame_skip × 5 ms.
+        device: torch device.
+
+    Returns:
+        a :class:`TrainedPolicy` with ``predict(obs, state, episode_start, deterministic)``.
+    """
+    from stable_baselines3 import PPO, SAC
+
+    model_path, vecnorm_path, config_path = _locate(Path(path))
+    config = yaml.safe_load(config_path.read_text()) if config_path else {}
+    algo = str(config.get("algo", "")).lower()
+    classes = {"ppo": PPO, "sac": SAC}
+    order = [classes[algo]] if algo in classes else [PPO, SAC]
+    model, error = None, None
+    for cls in order:
+        try:
+            model = cls.load(model_path, device=device)
+            break
+        except Exception as exc:  # a SAC zip does not load as PPO and vice versa
+            error = exc
+    if model is None:
+        raise ValueError(f"{model_path}: not a PPO or SAC model ({error})")
+    vecnormalize = None
+    if vecnorm_path is not None:
+        with open(vecnorm_path, "rb") as handle:
+            vecnormalize = pickle.load(handle)
+        vecnormalize.training = False
+    clock_period = config.get("clock_period")
+    n_model = model.observation_space.shape[0]
+    if env is not None:
+        dt = float(env_attribute(env, "dt"))
+        n_env = int(np.prod(env_attribute(env, "observation_space").shape))
+        expected = n_env + (2 if clock_period is not None else 0)
+        if expected != n_model:
+            raise ValueError(
+                f"{model_path} takes {n_model} observations, the env gives {n_env}"
+                + (" (+2 clock features)" if clock_period is not None else "")
+            )
+    else:
+        env_kwargs = config.get("env_kwargs") or {}
+        timestep = (env_kwargs.get("config") or {}).get("timestep", 0.005)
+        dt = env_kwargs.get("frame_skip", 4) * timestep
+    return TrainedPolicy(model, vecnormalize, dt, clock_period, config, str(path))

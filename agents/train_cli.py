@@ -1,0 +1,116 @@
+"""``duck-train``: train a DuckSwim-v0 gait with PPO (default) or SAC, then compare it with
+the paper's drive (t0 = 1 s).
+
+Defaults (see ``agents/training.py``) follow rl-baselines3-zoo's PPO Swimmer settings
+(VecNormalize, 4 envs × 1024 steps, gamma 0.9999) for 1 M steps. Precedence: algorithm
+defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
+
+    duck-train                                         # the committed policy's command
+    duck-train --total-timesteps 100000 --hp learning_rate=3e-4 --hp n_epochs=5
+    duck-train --algo sac --total-timesteps 200000
+    duck-train --env ctrl_cost_weight=0.01 --env config.mechanism.torque_limit=1.5
+    duck-train --set clock_period=0.5                  # add a fixed sin/cos clock input
+    duck-train --resume runs/ppo_duckswim_v0_seed0_...  # continue a killed run
+    duck-train --print-config > my.yaml; duck-train --config my.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="duck-train", description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--algo", choices=("ppo", "sac"), default=None,
+                        help="algorithm (default: the YAML's, else ppo)")
+    parser.add_argument("--config", type=Path, default=None, help="YAML file of settings")
+    parser.add_argument("--total-timesteps", type=int, default=None)
+    parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--n-envs", type=int, default=None)
+    parser.add_argument("--vec-env", choices=("subproc", "dummy"), default=None)
+    parser.add_argument("--eval-freq", type=int, default=None, help="env steps between evals")
+    parser.add_argument("--eval-episodes", type=int, default=None)
+    parser.add_argument("--checkpoint-freq", type=int, default=None, help="env steps")
+    parser.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
+                        help="algorithm hyperparameter (YAML value), e.g. n_steps=1024 or "
+                             "policy_kwargs={net_arch: [64, 64]}; repeatable")
+    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
+                        help="env kwarg, e.g. ctrl_cost_weight=0.01 or config.rho=1025")
+    parser.add_argument("--set", action="append", default=[], metavar="DOTTED.KEY=VALUE",
+                        help="any config entry, e.g. normalize.norm_reward=false")
+    parser.add_argument("--run-dir", type=Path, default=None,
+                        help="run folder (default runs/<algo>_duckswim_v0_seed<seed>_<time>)")
+    parser.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
+                        help="continue this run from its newest checkpoint (its config.yaml "
+                             "is used; only --total-timesteps may change)")
+    parser.add_argument("--export", type=Path, default=None, metavar="DIR",
+                        help="copy the best policy, its eval and learning curve here at the end")
+    parser.add_argument("--no-final-eval", action="store_true",
+                        help="skip the comparison with the paper's drive at the end")
+    parser.add_argument("--no-progress-bar", action="store_true")
+    parser.add_argument("--print-config", action="store_true",
+                        help="print the resolved config as YAML and exit")
+    parser.add_argument("-v", "--verbose", type=int, default=0)
+    return parser
+
+
+def resolved_config(args: argparse.Namespace) -> dict:
+    from agents.training import resolve_config
+
+    overrides: dict = {}
+    for key in ("total_timesteps", "seed", "n_envs", "vec_env", "checkpoint_freq"):
+        if getattr(args, key) is not None:
+            overrides[key] = getattr(args, key)
+    if args.eval_freq is not None:
+        overrides.setdefault("eval", {})["freq"] = args.eval_freq
+    if args.eval_episodes is not None:
+        overrides.setdefault("eval", {})["episodes"] = args.eval_episodes
+    assignments = ([f"hyperparams.{a}" for a in args.hp] + [f"env_kwargs.{a}" for a in args.env]
+                   + list(args.set))
+    return resolve_config(args.algo, args.config, overrides, assignments)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point (``duck-train``)."""
+    run(argv)
+
+
+def run(argv: list[str] | None = None) -> dict:
+    """Parse ``argv``, train (or resume), optionally export; returns the run summary."""
+    args = build_parser().parse_args(argv)
+    from agents.training import default_run_dir, export_policy, train
+
+    command = "duck-train " + " ".join(
+        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    if args.resume is not None:
+        extra = {"total_timesteps": args.total_timesteps} if args.total_timesteps else None
+        run_dir = args.resume
+        config = extra
+    else:
+        config = resolved_config(args)
+        if args.print_config:
+            print(yaml.safe_dump(config, sort_keys=False))
+            return config
+        run_dir = args.run_dir or default_run_dir(config)
+    print(f"run folder: {run_dir}")
+    summary = train(config, run_dir, resume=args.resume is not None,
+                    progress_bar=not args.no_progress_bar, final_eval=not args.no_final_eval,
+                    verbose=args.verbose, command=command if args.resume is None else None)
+    print(f"\n{summary['steps_this_session']} steps in {summary['wall_s_this_session']:.0f} s "
+          f"({summary['fps_this_session']} env steps/s); total {summary['num_timesteps']}")
+    print(f"best policy: {run_dir}/best   (duck-evaluate --model {run_dir}/best --out ...)")
+    if args.export is not None:
+        export_policy(Path(run_dir), args.export)
+        print(f"exported to {args.export}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,630 @@
+"""Train a DuckSwim-v0 gait with stable-baselines3 (PPO by default, SAC too).
+
+The run is described by one nested config (a dict, written to ``<run>/config.yaml``):
+
+* ``algo``, ``total_timesteps``, ``seed``, ``n_envs``, ``vec_env`` (``subproc`` or
+  ``dummy``), ``torch_threads`` (per process), ``clock_period`` (``null``, or a period in
+  s for :class:`agents.wrappers.ClockObservation`);
+* ``normalize``: :class:`~stable_baselines3.common.vec_env.VecNormalize` arguments
+  (its ``gamma`` is the algorithm's);
+* ``hyperparams``: keyword arguments of ``PPO`` / ``SAC`` (``policy_kwargs`` may name
+  ``activation_fn`` as ``tanh``/``relu``/...; ``learning_rate`` may be ``lin_6e-4``,
+  a linear decay as in rl-baselines3-zoo);
+* ``env_kwargs``: ``gymnasium.make`` keyword arguments of the env; ``config`` may be a
+  nested dict of :class:`duck_env.DuckConfig` fields (``{mechanism: {torque_limit: 2.0}}``);
+* ``eval``: ``freq`` (env steps), ``episodes``, ``final_episodes``; ``checkpoint_freq``
+  (env steps).
+
+Defaults start from rl-baselines3-zoo's PPO Swimmer settings (a MuJoCo swimmer with a
+similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.98,
+learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
+
+The 4 envs run in one process (``DummyVecEnv``) by default: on our 2-core machines it
+measured as fast as, or faster than, ``SubprocVecEnv`` (PPO 1M-step-config, 16k steps:
+dummy 4 envs 1,414 steps/s, subproc 4 workers 1,200; 2 envs: dummy 1,129-1,192, subproc
+1,046-1,176), because each env step is only ~0.5 ms and the pipe round trip to the
+workers costs about as much as it saves; it also leaves the second core free.
+``vec_env: subproc`` (``--vec-env subproc``) uses worker processes, with
+``torch_threads`` (1) torch threads and one BLAS thread in each, for machines with more
+cores or slower env steps.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import sys
+import time
+from dataclasses import fields, is_dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import duck_env
+from duck_env import DuckConfig, HullConfig, MechanismConfig, StopConfig
+
+CONFIG_FILE = "config.yaml"
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+EVAL_LOG = "eval_log.csv"
+EVAL_LOG_FIELDS = (
+    "timesteps", "mean_return", "std_return", "mean_distance", "std_distance", "wall_s",
+)
+
+COMMON_DEFAULTS: dict[str, Any] = {
+    "total_timesteps": 1_000_000,
+    "seed": 0,
+    "n_envs": 4,
+    "vec_env": "dummy",
+    "torch_threads": 1,
+    "device": "cpu",
+    "clock_period": None,
+    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "clip_reward": 10.0},
+    "env_kwargs": {},
+    "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10},
+    "checkpoint_freq": 50_000,
+}
+
+ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
+    # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer: normalize, n_envs 4, n_steps 1024,
+    # batch_size 256, gamma 0.9999, gae_lambda 0.98, learning_rate 6e-4 (1 M steps).
+    "ppo": {
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "n_steps": 1024,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "gae_lambda": 0.98,
+            "learning_rate": 6e-4,
+            "n_epochs": 10,
+            "ent_coef": 0.0,
+            "clip_range": 0.2,
+        },
+    },
+    # SB3/zoo SAC MuJoCo settings (zoo's Swimmer SAC also uses gamma 0.9999). One gradient
+    # step per env step makes SAC ~10x slower per step than PPO on CPU.
+    "sac": {
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "learning_rate": 3e-4,
+            "buffer_size": 300_000,
+            "learning_starts": 10_000,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "tau": 0.005,
+            "train_freq": 1,
+            "gradient_steps": 1,
+        },
+        "checkpoint_freq": 25_000,
+    },
+}
+
+
+# ---------------------------------------------------------------------------------------
+# Config
+# ---------------------------------------------------------------------------------------
+def _merge(base: dict, override: dict) -> dict:
+    """Recursive dict merge (override wins); returns a new dict."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def default_config(algo: str = "ppo") -> dict[str, Any]:
+    """The full default config of ``algo`` (``ppo`` or ``sac``)."""
+    algo = algo.lower()
+    if algo not in ALGO_DEFAULTS:
+        raise ValueError(f"algo={algo!r} is not one of {sorted(ALGO_DEFAULTS)}")
+    return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
+
+
+def parse_assignment(text: str) -> tuple[list[str], Any]:
+    """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value)."""
+    if "=" not in text:
+        raise ValueError(f"expected KEY=VALUE, got {text!r}")
+    key, value = text.split("=", 1)
+    path = [part for part in key.strip().split(".") if part]
+    if not path:
+        raise ValueError(f"empty key in {text!r}")
+    return path, yaml.safe_load(value) if value.strip() else None
+
+
+def set_path(config: dict, path: list[str], value: Any) -> None:
+    node = config
+    for part in path[:-1]:
+        if not isinstance(node.get(part), dict):
+            node[part] = {}
+        node = node[part]
+    node[path[-1]] = value
+
+
+def resolve_config(
+    algo: str | None = None,
+    yaml_path: str | os.PathLike | None = None,
+    overrides: dict[str, Any] | None = None,
+    assignments: list[str] | None = None,
+) -> dict[str, Any]:
+    """Defaults of the algorithm < YAML file < ``overrides`` (nested dict) < ``a.b=v``."""
+    file_cfg: dict[str, Any] = {}
+    if yaml_path is not None:
+        file_cfg = yaml.safe_load(Path(yaml_path).read_text()) or {}
+        if not isinstance(file_cfg, dict):
+            raise ValueError(f"{yaml_path}: expected a mapping at the top level")
+    chosen = algo or file_cfg.get("algo") or "ppo"
+    config = _merge(default_config(chosen), file_cfg)
+    config["algo"] = chosen.lower()
+    config = _merge(config, overrides or {})
+    for text in assignments or []:
+        path, value = parse_assignment(text)
+        set_path(config, path, value)
+    validate_config(config)
+    return config
+
+
+def validate_config(config: dict[str, Any]) -> None:
+    if config["algo"] not in ALGO_DEFAULTS:
+        raise ValueError(f"algo={config['algo']!r} is not one of {sorted(ALGO_DEFAULTS)}")
+    for key in ("total_timesteps", "n_envs", "checkpoint_freq"):
+        if not (isinstance(config[key], int) and config[key] >= 1):
+            raise ValueError(f"{key} must be an integer >= 1, got {config[key]!r}")
+    if config["vec_env"] not in ("subproc", "dummy"):
+        raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {config['vec_env']!r}")
+    period = config.get("clock_period")
+    if period is not None and not (isinstance(period, (int, float)) and period > 0):
+        raise ValueError(f"clock_period must be null or > 0, got {period!r}")
+    build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
+
+
+def _dataclass_from_dict(cls: type, values: dict[str, Any]):
+    nested = {"hull": HullConfig, "mechanism": MechanismConfig, "stops": StopConfig}
+    known = {f.name for f in fields(cls)}
+    unknown = set(values) - known
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} fields: {sorted(unknown)}")
+    kwargs = {}
+    for key, value in values.items():
+        if cls is DuckConfig and key in nested and isinstance(value, dict):
+            value = _dataclass_from_dict(nested[key], value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def build_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``gymnasium.make`` kwargs from the config's (a ``config`` dict becomes a DuckConfig)."""
+    kwargs = dict(env_kwargs or {})
+    if isinstance(kwargs.get("config"), dict):
+        kwargs["config"] = _dataclass_from_dict(DuckConfig, kwargs["config"])
+    return kwargs
+
+
+def _jsonable(value: Any) -> Any:
+    if is_dataclass(value):
+        return {f.name: _jsonable(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and math.isinf(value):
+        return ".inf"
+    return value
+
+
+def write_config(config: dict[str, Any], path: Path) -> None:
+    path.write_text(yaml.safe_dump(_jsonable(config), sort_keys=False))
+
+
+def read_config(path: Path) -> dict[str, Any]:
+    return yaml.safe_load(Path(path).read_text())
+
+
+# ---------------------------------------------------------------------------------------
+# Envs
+# ---------------------------------------------------------------------------------------
+def _make_env(env_kwargs: dict[str, Any], clock_period: float | None, torch_threads: int):
+    """One monitored env (called in the worker process of a SubprocVecEnv)."""
+    import torch
+    from stable_baselines3.common.monitor import Monitor
+
+    from agents.wrappers import ClockObservation
+
+    torch.set_num_threads(torch_threads)
+    env = gym.make(duck_env.ENV_ID, **build_env_kwargs(env_kwargs))
+    if clock_period is not None:
+        env = ClockObservation(env, clock_period)
+    return Monitor(env)
+
+
+def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None):
+    """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    n_envs = config["n_envs"] if n_envs is None else n_envs
+    kind = config["vec_env"] if kind is None else kind
+    thunk = partial(
+        _make_env, config["env_kwargs"], config.get("clock_period"), config["torch_threads"]
+    )
+    if kind == "subproc" and n_envs > 1:
+        # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+        return SubprocVecEnv([thunk] * n_envs)
+    return DummyVecEnv([thunk] * n_envs)
+
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def _schedule(value: Any) -> Any:
+    if isinstance(value, str):
+        match = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
+        if not match:
+            raise ValueError(f"learning-rate schedule {value!r}: use a number or lin_<initial>")
+        initial = float(match.group(1))
+        return lambda progress_remaining: progress_remaining * initial
+    return value
+
+
+def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """``PPO``/``SAC`` keyword arguments from ``config["hyperparams"]``."""
+    import torch
+
+    kwargs = copy.deepcopy(config["hyperparams"])
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            kwargs[key] = _schedule(kwargs[key])
+    policy_kwargs = kwargs.get("policy_kwargs")
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = yaml.safe_load(policy_kwargs)
+    if isinstance(policy_kwargs, dict) and isinstance(policy_kwargs.get("activation_fn"), str):
+        name = policy_kwargs["activation_fn"]
+        activations = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU,
+                       "leaky_relu": torch.nn.LeakyReLU, "silu": torch.nn.SiLU}
+        if name.lower() not in activations:
+            raise ValueError(f"activation_fn={name!r} is not one of {sorted(activations)}")
+        policy_kwargs = {**policy_kwargs, "activation_fn": activations[name.lower()]}
+    if policy_kwargs is not None:
+        kwargs["policy_kwargs"] = policy_kwargs
+    return kwargs
+
+
+# ---------------------------------------------------------------------------------------
+# Callbacks
+# ---------------------------------------------------------------------------------------
+def _callbacks_module():
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+
+    class SavePolicyDir(BaseCallback):
+        """On a new best evaluation: write model + VecNormalize + config into a folder."""
+
+        def __init__(self, folder: Path, config: dict[str, Any]):
+            super().__init__()
+            self.folder, self.config = Path(folder), config
+
+        def _on_step(self) -> bool:
+            save_policy_dir(self.model, self.folder, self.config)
+            return True
+
+    class DistanceEvalCallback(EvalCallback):
+        """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m)
+        and appends every evaluation to ``<run>/eval_log.csv``."""
+
+        def __init__(self, *args, csv_path: Path, t0: float, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.csv_path, self.t0 = Path(csv_path), t0
+            self._distances: list[float] = []
+
+        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"]:
+                # The hull starts at x = 0; the final step's info holds its end position.
+                self._distances.append(float(locals_["info"]["x_position"]))
+                self.logger.record("eval/distance_30s", float(np.mean(self._distances)))
+
+        def _on_step(self) -> bool:
+            self._distances = []
+            keep_going = super()._on_step()
+            if self._distances:
+                returns = self.evaluations_results[-1] if self.evaluations_results else [
+                    self.last_mean_reward]
+                append_eval_log(self.csv_path, {
+                    "timesteps": self.num_timesteps,
+                    "mean_return": float(np.mean(returns)),
+                    "std_return": float(np.std(returns)),
+                    "mean_distance": float(np.mean(self._distances)),
+                    "std_distance": float(np.std(self._distances)),
+                    "wall_s": round(time.time() - self.t0, 1),
+                })
+            return keep_going
+
+    class Checkpoint(CheckpointCallback):
+        """CheckpointCallback (model + VecNormalize together) keeping only the newest
+        replay buffer (SAC's is hundreds of MB)."""
+
+        def _on_step(self) -> bool:
+            keep_going = super()._on_step()
+            if self.save_replay_buffer and self.n_calls % self.save_freq == 0:
+                newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+                for old in Path(self.save_path).glob(f"{self.name_prefix}_replay_buffer_*.pkl"):
+                    if old != newest:
+                        old.unlink()
+            return keep_going
+
+    return SavePolicyDir, DistanceEvalCallback, Checkpoint
+
+
+def append_eval_log(path: Path, row: dict[str, Any]) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=EVAL_LOG_FIELDS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+
+
+def read_eval_log(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Columns of ``eval_log.csv`` as arrays (empty arrays if the file is missing)."""
+    path = Path(path)
+    if not path.exists():
+        return {key: np.zeros(0) for key in EVAL_LOG_FIELDS}
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    return {key: np.array([float(r[key]) for r in rows]) for key in EVAL_LOG_FIELDS}
+
+
+def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
+    """On resume: drop evaluations made after the checkpoint (a killed run may have some),
+    keep the earlier ones in ``eval_log.csv`` and ``evaluations.npz``, and the best score."""
+    path = run_dir / EVAL_LOG
+    if path.exists():
+        with path.open() as handle:
+            rows = [r for r in csv.DictReader(handle) if float(r["timesteps"]) <= steps]
+        path.unlink()
+        for row in rows:
+            append_eval_log(path, row)
+        if rows:
+            eval_cb.best_mean_reward = max(float(r["mean_return"]) for r in rows)
+    npz = run_dir / "eval_npz" / "evaluations.npz"
+    if npz.exists():
+        data = np.load(npz)
+        keep = data["timesteps"] <= steps
+        eval_cb.evaluations_timesteps = data["timesteps"][keep].tolist()
+        eval_cb.evaluations_results = data["results"][keep].tolist()
+        eval_cb.evaluations_length = data["ep_lengths"][keep].tolist()
+
+
+def save_policy_dir(model: Any, folder: Path, config: dict[str, Any]) -> None:
+    """``model.zip`` + ``vecnormalize.pkl`` + ``config.yaml``: what ``load_policy`` reads."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    model.save(folder / MODEL_FILE)
+    vecnorm = model.get_vec_normalize_env()
+    if vecnorm is not None:
+        vecnorm.save(str(folder / VECNORM_FILE))
+    write_config({**config, "num_timesteps": int(model.num_timesteps)}, folder / CONFIG_FILE)
+
+
+# ---------------------------------------------------------------------------------------
+# Training
+# ---------------------------------------------------------------------------------------
+_CKPT = re.compile(r"rl_model_(\d+)_steps\.zip$")
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[int, Path, Path | None, Path | None] | None:
+    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest checkpoint."""
+    folder = Path(run_dir) / "checkpoints"
+    found = [(int(m.group(1)), p) for p in folder.glob("rl_model_*_steps.zip")
+             if (m := _CKPT.search(p.name))]
+    # (A finished run's final/ counts too, if newer than its last checkpoint.)
+    if not found:
+        return None
+    steps, model_path = max(found)
+    vecnorm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
+    buffer = folder / f"rl_model_replay_buffer_{steps}_steps.pkl"
+    final = Path(run_dir) / "final"
+    if (final / CONFIG_FILE).exists() and (final / MODEL_FILE).exists():
+        final_steps = int(read_config(final / CONFIG_FILE).get("num_timesteps", 0))
+        if final_steps > steps:  # a finished run being extended: start from its end
+            vecnorm_final = final / VECNORM_FILE
+            return (final_steps, final / MODEL_FILE,
+                    vecnorm_final if vecnorm_final.exists() else None,
+                    buffer if buffer.exists() else None)
+    return (steps, model_path, vecnorm if vecnorm.exists() else None,
+            buffer if buffer.exists() else None)
+
+
+def default_run_dir(config: dict[str, Any], root: str | os.PathLike = "runs") -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path(root) / f"{config['algo']}_duckswim_v0_seed{config['seed']}_{stamp}"
+
+
+def train(
+    config: dict[str, Any] | None,
+    run_dir: str | os.PathLike,
+    *,
+    resume: bool = False,
+    progress_bar: bool = True,
+    final_eval: bool = True,
+    verbose: int = 0,
+    command: str | None = None,
+) -> dict[str, Any]:
+    """Train (or, with ``resume``, continue) a run in ``run_dir``; returns a summary dict.
+
+    With ``resume`` the run's own ``config.yaml`` is used; ``config`` may then be None or
+    ``{"total_timesteps": n}`` to extend the run.
+
+    Writes ``config.yaml`` (resolved), ``checkpoints/`` (model + VecNormalize every
+    ``checkpoint_freq`` steps), ``best/`` and ``final/`` (loadable by
+    :func:`agents.load_policy`), ``eval_log.csv``, ``tb/`` (TensorBoard), and unless
+    ``final_eval`` is False ``eval/`` (table and plots vs the paper's drive at t0 = 1 s)
+    and ``learning_curve.png``.
+    """
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run_dir = Path(run_dir)
+    config_path = run_dir / CONFIG_FILE
+    if resume:
+        if not config_path.exists():
+            raise FileNotFoundError(f"--resume: {config_path} not found")
+        saved = read_config(config_path)
+        # The run's own settings win; only total_timesteps may be changed (to extend it).
+        extra = {} if config is None else config
+        config = {**saved, "total_timesteps": extra.get("total_timesteps",
+                                                        saved["total_timesteps"])}
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise FileNotFoundError(f"--resume: no checkpoint in {run_dir / 'checkpoints'}")
+    else:
+        if config_path.exists():
+            raise FileExistsError(f"{run_dir} already holds a run; use --resume or another dir")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        ckpt = None
+    validate_config(config)
+    config = {**config, "command": command or config.get("command")}
+    write_config(config, config_path)
+
+    torch.set_num_threads(config["torch_threads"])
+    algo, n_envs, gamma = config["algo"], config["n_envs"], config["hyperparams"].get("gamma")
+    norm = dict(config["normalize"] or {})
+    use_norm = bool(norm.get("norm_obs") or norm.get("norm_reward"))
+    if gamma is not None:
+        norm["gamma"] = gamma
+
+    venv = make_vec_env(config)
+    eval_venv = make_vec_env(config, n_envs=1, kind="dummy")
+    eval_venv.seed(config["seed"] + 10_000)
+    if use_norm:
+        eval_venv = VecNormalize(eval_venv, training=False, **{**norm, "norm_reward": False})
+    algo_cls = _algo_class(algo)
+    if ckpt is not None:
+        steps, model_path, vecnorm_path, buffer_path = ckpt
+        if use_norm:
+            if vecnorm_path is None:
+                raise FileNotFoundError(f"--resume: no VecNormalize stats beside {model_path}")
+            venv = VecNormalize.load(str(vecnorm_path), venv)
+        model = algo_cls.load(model_path, env=venv, device=config["device"],
+                              tensorboard_log=str(run_dir / "tb"))
+        if buffer_path is not None and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(buffer_path)
+        print(f"Resuming {run_dir} from {model_path.name} ({model.num_timesteps} steps)")
+    else:
+        if use_norm:
+            venv = VecNormalize(venv, **norm)
+        model = algo_cls(env=venv, seed=config["seed"], device=config["device"],
+                         tensorboard_log=str(run_dir / "tb"), verbose=verbose,
+                         **algo_kwargs(config))
+
+    SavePolicyDir, DistanceEvalCallback, Checkpoint = _callbacks_module()
+    t0 = time.time()
+    eval_cb = DistanceEvalCallback(
+        eval_venv,
+        n_eval_episodes=config["eval"]["episodes"],
+        eval_freq=max(config["eval"]["freq"] // n_envs, 1),
+        log_path=str(run_dir / "eval_npz"),
+        best_model_save_path=None,
+        callback_on_new_best=SavePolicyDir(run_dir / "best", config),
+        deterministic=True,
+        verbose=verbose,
+        csv_path=run_dir / EVAL_LOG,
+        t0=t0,
+    )
+    if ckpt is not None:
+        _rewind_eval_logs(run_dir, eval_cb, int(model.num_timesteps))
+    checkpoint_cb = Checkpoint(
+        save_freq=max(config["checkpoint_freq"] // n_envs, 1),
+        save_path=str(run_dir / "checkpoints"),
+        name_prefix="rl_model",
+        save_vecnormalize=True,
+        save_replay_buffer=hasattr(model, "replay_buffer"),
+    )
+    start_steps = int(model.num_timesteps)
+    remaining = config["total_timesteps"] - start_steps
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=[checkpoint_cb, eval_cb],
+            tb_log_name=algo.upper(),
+            reset_num_timesteps=ckpt is None,
+            progress_bar=progress_bar,
+        )
+    wall = time.time() - t0
+    save_policy_dir(model, run_dir / "final", config)
+    if not (run_dir / "best" / MODEL_FILE).exists():
+        save_policy_dir(model, run_dir / "best", config)
+    venv.close()
+    eval_venv.close()
+
+    steps_run = int(model.num_timesteps) - start_steps
+    summary = {
+        "run_dir": str(run_dir),
+        "algo": algo,
+        "num_timesteps": int(model.num_timesteps),
+        "steps_this_session": steps_run,
+        "wall_s_this_session": round(wall, 1),
+        "fps_this_session": round(steps_run / wall, 1) if wall > 0 else None,
+        "machine": f"{platform.node()} ({os.cpu_count()} cpus), python {sys.version.split()[0]}",
+    }
+    sessions = []
+    timing_path = run_dir / "timing.json"
+    if timing_path.exists():
+        sessions = json.loads(timing_path.read_text()).get("sessions", [])
+    sessions.append(summary)
+    timing_path.write_text(json.dumps({
+        "sessions": sessions,
+        "total_wall_s": round(sum(s["wall_s_this_session"] for s in sessions), 1),
+    }, indent=2))
+    if final_eval:
+        summary["eval"] = final_evaluation(run_dir, config)
+    return summary
+
+
+def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """Compare ``best/`` with the paper's drive at t0 = 1 s; write ``eval/`` and the
+    learning curve. Uses the training env (its ``env_kwargs``), reset noise as trained."""
+    from agents.evaluate_cli import evaluate_and_report
+    from agents.plots import plot_learning_curve
+
+    run_dir = Path(run_dir)
+    specs = [f"model:{run_dir / 'best'}", "baseline:period=1.0,amplitude=60"]
+    results = evaluate_and_report(
+        specs, episodes=config["eval"]["final_episodes"], seed=0, out=run_dir / "eval",
+        env_kwargs=build_env_kwargs(config["env_kwargs"]),
+        names=[f"{config['algo'].upper()} (best)", None],
+    )
+    baseline = results["policies"][1]["stats"]["distance"]["mean"]
+    plot_learning_curve(read_eval_log(run_dir / EVAL_LOG), run_dir / "learning_curve.png",
+                        baseline_distance=baseline,
+                        title=f"{config['algo'].upper()} on DuckSwim-v0, seed {config['seed']}")
+    return results
+
+
+def export_policy(run_dir: Path, dest: Path) -> None:
+    """Copy ``best/`` (model, VecNormalize, config) plus the eval table, plots, eval log
+    and timing of a run into ``dest`` (e.g. ``agents/pretrained/ppo_duckswim_v0``)."""
+    run_dir, dest = Path(run_dir), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in (MODEL_FILE, VECNORM_FILE, CONFIG_FILE):
+        if (run_dir / "best" / name).exists():
+            shutil.copy2(run_dir / "best" / name, dest / name)
+    for name in (EVAL_LOG, "timing.json", "learning_curve.png"):
+        if (run_dir / name).exists():
+            shutil.copy2(run_dir / name, dest / name)
+    if (run_dir / "eval").exists():
+        shutil.copytree(run_dir / "eval", dest / "eval", dirs_exist_ok=True)

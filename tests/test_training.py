@@ -1,0 +1,119 @@
+"""Training smoke runs: PPO and SAC save, reload and evaluate; --resume continues."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents import load_policy  # noqa: E402
+from agents.evaluation import evaluate  # noqa: E402
+from agents.train_cli import run  # noqa: E402
+from agents.training import latest_checkpoint, read_eval_log, resolve_config  # noqa: E402
+
+ENV_ID = "duck_env:duck_env/DuckSwim-v0"
+# A few thousand steps on 2-s episodes: enough to exercise every callback.
+SMOKE = ["--eval-freq", "1000", "--eval-episodes", "1", "--checkpoint-freq", "1000",
+         "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
+         "--set", "eval.final_episodes=1"]
+
+
+def test_config_precedence(tmp_path):
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump({"algo": "ppo", "hyperparams": {"n_steps": 512},
+                                    "env_kwargs": {"ctrl_cost_weight": 0.01}}))
+    cfg = resolve_config(None, path, {"seed": 3}, ["hyperparams.n_steps=256",
+                                                   "env_kwargs.config.rho=1025"])
+    assert cfg["hyperparams"]["n_steps"] == 256
+    assert cfg["hyperparams"]["gamma"] == 0.9999  # zoo default kept
+    assert cfg["seed"] == 3 and cfg["env_kwargs"]["ctrl_cost_weight"] == 0.01
+    assert cfg["env_kwargs"]["config"] == {"rho": 1025}
+    assert resolve_config("sac")["hyperparams"]["learning_starts"] == 10_000
+    with pytest.raises(ValueError, match="unknown DuckConfig"):
+        resolve_config(None, None, None, ["env_kwargs.config.bogus=1"])
+
+
+@pytest.mark.parametrize(
+    "algo, extra",
+    [("ppo", ["--hp", "n_steps=256", "--hp", "batch_size=128"]),
+     ("sac", ["--hp", "learning_starts=500", "--hp", "buffer_size=5000",
+              "--hp", "batch_size=64"])],
+)
+def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
+    run_dir = tmp_path / algo
+    summary = run(["--algo", algo, "--total-timesteps", "2000", "--run-dir", str(run_dir),
+                   "--export", str(tmp_path / "export"), *SMOKE, *extra])
+    assert summary["num_timesteps"] >= 2000
+    for folder in ("best", "final", "export"):
+        base = tmp_path / "export" if folder == "export" else run_dir / folder
+        assert (base / "model.zip").exists() and (base / "vecnormalize.pkl").exists()
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert saved["algo"] == algo and saved["env_kwargs"]["episode_seconds"] == 2.0
+    assert len(read_eval_log(run_dir / "eval_log.csv")["timesteps"]) >= 2
+    assert (run_dir / "eval" / "results.json").exists()
+    assert (run_dir / "eval" / "comparison.png").exists()
+    assert (run_dir / "learning_curve.png").exists()
+    assert any((run_dir / "tb").rglob("events.out.tfevents*"))
+    if algo == "sac":  # only the newest replay buffer is kept
+        assert len(list((run_dir / "checkpoints").glob("*replay_buffer*.pkl"))) == 1
+
+    env = gym.make(ENV_ID, episode_seconds=2.0)
+    policy = load_policy(tmp_path / "export", env)
+    assert policy.config["algo"] == algo
+    result = evaluate(env, policy, episodes=2, seed=0)
+    assert np.isfinite(result.stats()["distance"]["mean"])
+    # Batched prediction, as on a vector env.
+    obs = np.stack([env.reset(seed=s)[0] for s in (0, 1)])
+    actions, state = policy.predict(obs, episode_start=np.ones(2, bool))
+    assert actions.shape == (2, 2) and np.all(np.abs(actions) <= 1) and state.shape == (2,)
+    env.close()
+
+
+def test_resume_continues_step_count(tmp_path):
+    run_dir = tmp_path / "run"
+    common = ["--hp", "n_steps=256", "--hp", "batch_size=128", "--no-final-eval", *SMOKE]
+    run(["--total-timesteps", "1500", "--run-dir", str(run_dir), *common])
+    steps, *_ = latest_checkpoint(run_dir)
+    assert steps >= 1000
+    # As if killed: the run's finished model is gone, only checkpoints remain.
+    for path in (run_dir / "final").iterdir():
+        path.unlink()
+    (run_dir / "final").rmdir()
+    steps, *_ = latest_checkpoint(run_dir)
+    summary = run(["--resume", str(run_dir), "--total-timesteps", "3000", "--no-progress-bar",
+                   "--no-final-eval"])
+    assert summary["num_timesteps"] >= 3000
+    assert summary["steps_this_session"] == summary["num_timesteps"] - steps
+    log = read_eval_log(run_dir / "eval_log.csv")["timesteps"]
+    assert np.all(np.diff(log) > 0) and log[-1] >= 3000  # one log, no duplicate rows
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["total_timesteps"] == 3000
+    assert len(list((run_dir / "tb").iterdir())) == 1  # TensorBoard continues the same run
+
+
+def test_clock_wrapper_model_runs_on_bare_env(tmp_path):
+    run_dir = tmp_path / "clock"
+    run(["--total-timesteps", "512", "--run-dir", str(run_dir), "--set", "clock_period=0.5",
+         "--hp", "n_steps=256", "--hp", "batch_size=128", "--no-final-eval", *SMOKE])
+    env = gym.make(ENV_ID, episode_seconds=1.0)
+    policy = load_policy(run_dir / "final", env)
+    assert policy.clock_period == 0.5
+    summary = evaluate(env, policy, episodes=1).summaries[0]
+    assert summary.duration == pytest.approx(1.0)
+    env.close()
+
+
+def test_subproc_vec_env_steps():
+    from agents.training import make_vec_env
+
+    venv = make_vec_env(resolve_config("ppo", assignments=["env_kwargs.episode_seconds=0.1"]),
+                        n_envs=2, kind="subproc")
+    try:
+        obs = venv.reset()
+        for _ in range(6):  # past the 5-step episode end: auto-reset works
+            obs, rewards, dones, infos = venv.step(np.zeros((2, 2), np.float32))
+        assert obs.shape == (2, 18) and "x_position" in infos[0]
+    finally:
+        venv.close()
