@@ -1,5 +1,10 @@
 """Speed of DuckSwim-v0 beside its references, measured in one process.
 
+``--vector 1 16 64 256`` adds a table of vector envs: the native batched env, Gymnasium's
+SyncVectorEnv/AsyncVectorEnv of single envs, SB3's SubprocVecEnv (at N = 2, two worker
+processes), Swimmer-v5's SyncVectorEnv, and raw ``mujoco.batch`` substeps/s of the same
+compiled model with hydrodynamics off on one thread.
+
 Prints env steps/s of ``duck_env/DuckSwim-v0`` under a constant action, raw ``mj_step``
 substeps/s of the same compiled model with hydrodynamics off, a ``DuckSim`` substep
 with hydrodynamics on, and env steps/s of Gymnasium's ``Swimmer-v5``, with ratios. Each
@@ -43,11 +48,81 @@ def swimmer_steps(n: int, env: gym.Env) -> None:
             env.reset()
 
 
+def _vector_rate(venv, num_envs: int, steps: int) -> float:
+    """Env steps/s (all sub-envs together) of a Gymnasium or SB3 vector env."""
+    actions = np.full((num_envs,) + venv.action_space.shape[-1:], 0.3, dtype=np.float32)
+    venv.reset()
+    venv.step(actions)
+    start = time.perf_counter()
+    for _ in range(steps):
+        venv.step(actions)
+    return steps * num_envs / (time.perf_counter() - start)
+
+
+def vector_table(sizes: list[int], env_steps: int, async_max: int) -> list[dict]:
+    """Env steps/s per vectorization at each N, with MuJoCo's own batch as reference."""
+    from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
+    from mujoco.batch import Batch
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from duck_env.envs.duck_swim_vector import DuckSwimVectorEnv
+
+    rows = []
+    for n in sizes:
+        steps = max(5, env_steps // n)
+        row = {"num_envs": n, "native": _vector_rate(DuckSwimVectorEnv(num_envs=n), n, steps)}
+        row["sync"] = _vector_rate(SyncVectorEnv([_make_duck] * n), n, steps)
+        row["async"] = (_vector_rate(AsyncVectorEnv([_make_duck] * n), n, steps)
+                        if n <= async_max else None)
+        row["sb3_subproc"] = (_vector_rate(SubprocVecEnv([_make_duck] * n), n, steps)
+                              if n == 2 else None)
+        row["swimmer_sync"] = _vector_rate(
+            SyncVectorEnv([lambda: gym.make("Swimmer-v5")] * n), n, steps)
+        sim = DuckSim(hydrodynamics=False)
+        batch = Batch(sim.model, nsim=n, nthread=1)
+        batch.ctrl = np.full((n, 2), 0.3)
+        frame_skip = 4
+        start = time.perf_counter()
+        batch.step(nstep=steps * frame_skip)
+        row["mujoco_batch_substeps"] = n * steps * frame_skip / (time.perf_counter() - start)
+        row["native_substeps_over_batch"] = row["native"] * frame_skip / row[
+            "mujoco_batch_substeps"]
+        row["native_over_sync"] = row["native"] / row["sync"]
+        rows.append(row)
+        print(_format_row(row), flush=True)
+    return rows
+
+
+def _make_duck() -> gym.Env:
+    return gym.make("duck_env/DuckSwim-v0")  # worker processes re-import this module
+
+
+COLUMNS = ("num_envs", "native", "sync", "async", "sb3_subproc", "swimmer_sync",
+           "mujoco_batch_substeps", "native_substeps_over_batch", "native_over_sync")
+
+
+def _format_row(row: dict) -> str:
+    cells = []
+    for key in COLUMNS:
+        value = row[key]
+        if value is None:
+            cells.append("—")
+        elif isinstance(value, int) or value >= 10:
+            cells.append(f"{value:,.0f}")
+        else:
+            cells.append(f"{value:.3f}")
+    return "| " + " | ".join(cells) + " |"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=3000, help="env steps per round")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--vector", type=int, nargs="*", default=None,
+                        help="also time vector envs at these N (e.g. 1 16 64 256)")
+    parser.add_argument("--async-max", type=int, default=16,
+                        help="largest N for AsyncVectorEnv (one process per env)")
     args = parser.parse_args(argv)
 
     duck = gym.make("duck_env/DuckSwim-v0").unwrapped
@@ -92,6 +167,10 @@ def main(argv: list[str] | None = None) -> None:
     for key, value in result.items():
         print(f"{key:<{width}}  {value:,.3f}" if isinstance(value, float) else
               f"{key:<{width}}  {value}")
+    if args.vector:
+        print("\nenv steps/s (all sub-envs); mujoco.batch: raw substeps/s, hydro off, 1 thread")
+        print("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
+        result["vector"] = vector_table(args.vector, args.steps, args.async_max)
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2))
 
