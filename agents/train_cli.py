@@ -34,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--total-timesteps", type=int, default=None)
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument("--n-envs", type=int, default=None)
-    parser.add_argument("--vec-env", choices=("subproc", "dummy"), default=None)
+    parser.add_argument("--vec-env", choices=("subproc", "dummy", "native"), default=None)
     parser.add_argument("--eval-freq", type=int, default=None, help="env steps between evals")
     parser.add_argument("--eval-episodes", type=int, default=None)
     parser.add_argument("--checkpoint-freq", type=int, default=None, help="env steps")

@@ -181,8 +181,10 @@ def validate_config(config: dict[str, Any]) -> None:
     for key in ("total_timesteps", "n_envs", "checkpoint_freq"):
         if not (isinstance(config[key], int) and config[key] >= 1):
             raise ValueError(f"{key} must be an integer >= 1, got {config[key]!r}")
-    if config["vec_env"] not in ("subproc", "dummy"):
-        raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {config['vec_env']!r}")
+    if config["vec_env"] not in ("subproc", "dummy", "native"):
+        raise ValueError(
+            f"vec_env must be 'subproc', 'dummy' or 'native', got {config['vec_env']!r}"
+        )
     period = config.get("clock_period")
     if period is not None and not (isinstance(period, (int, float)) and period > 0):
         raise ValueError(f"clock_period must be null or > 0, got {period!r}")
@@ -257,6 +259,15 @@ def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | 
     thunk = partial(
         _make_env, config["env_kwargs"], config.get("clock_period"), config["torch_threads"]
     )
+    if kind == "native":
+        # All vehicles in one DuckSwimVectorEnv: one vectorized hydrodynamics pass.
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from agents.native_vec_env import DuckSwimSB3VecEnv
+
+        if config.get("clock_period") is not None:
+            raise ValueError("clock_period is not supported with vec_env='native'")
+        return VecMonitor(DuckSwimSB3VecEnv(n_envs, **build_env_kwargs(config["env_kwargs"])))
     if kind == "subproc" and n_envs > 1:
         # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):

@@ -117,3 +117,30 @@ def test_subproc_vec_env_steps():
         assert obs.shape == (2, 18) and "x_position" in infos[0]
     finally:
         venv.close()
+
+
+def test_native_vec_env_matches_dummy_in_training_setup():
+    """vec_env='native' is the same MDP as the default 'dummy': with the same seed and
+    actions both give identical observations, rewards, dones and episode statistics."""
+    from agents.training import make_vec_env
+
+    config = resolve_config("ppo", assignments=["env_kwargs.episode_seconds=0.1"])
+    dummy = make_vec_env(config, n_envs=2, kind="dummy")
+    native = make_vec_env(config, n_envs=2, kind="native")
+    dummy.seed(7)
+    native.seed(7)
+    assert np.array_equal(dummy.reset(), native.reset())
+    rng = np.random.default_rng(0)
+    episodes = 0
+    for _ in range(12):  # two 5-step episodes each
+        actions = rng.uniform(-1, 1, (2, 2)).astype(np.float32)
+        a, b = dummy.step(actions), native.step(actions)
+        for x, y in zip(a[:3], b[:3], strict=True):
+            assert np.array_equal(x, y)
+        for info_a, info_b in zip(a[3], b[3], strict=True):
+            if "episode" in info_a:
+                episodes += 1
+                # Monitor rounds the episode return to 6 decimals, VecMonitor does not
+                assert info_a["episode"]["r"] == pytest.approx(info_b["episode"]["r"], abs=1e-6)
+                assert info_a["episode"]["l"] == info_b["episode"]["l"]
+    assert episodes == 4
