@@ -53,7 +53,7 @@ class DuckSwimSB3VecEnv(VecEnv):
 
     # attribute access: every sub-env shares one DuckSwimVectorEnv
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.venv, attr_name)] * len(self._get_indices(indices))
+        return [self.venv.get_attr(attr_name)[0]] * len(self._get_indices(indices))
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         setattr(self.venv, attr_name, value)

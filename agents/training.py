@@ -34,7 +34,6 @@ from __future__ import annotations
 import copy
 import csv
 import json
-import math
 import os
 import platform
 import re
@@ -220,9 +219,7 @@ def _jsonable(value: Any) -> Any:
         return {k: _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_jsonable(v) for v in value]
-    if isinstance(value, float) and math.isinf(value):
-        return ".inf"
-    return value
+    return value  # yaml.safe_dump writes inf as .inf and reads it back as a float
 
 
 def write_config(config: dict[str, Any], path: Path) -> None:

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from duck_env.config import DuckConfig
-from duck_env.sim import DIVERGENCE_SPEED, DuckSim, HydroState, hydrodynamic_loads
+from duck_env.sim import DuckSim, HydroState, hydrodynamic_loads, reset_data, velocities_sane
 
 
 class BatchDuckSim:
@@ -49,11 +49,7 @@ class BatchDuckSim:
 
     def reset(self, i: int, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None):
         """Reset simulation ``i`` as :meth:`DuckSim.reset` does."""
-        data = self.datas[i]
-        mujoco.mj_resetData(self.model, data)
-        data.qpos[:] = self.rest_qpos() if qpos is None else qpos
-        data.qvel[:] = 0.0 if qvel is None else qvel
-        mujoco.mj_forward(self.model, data)
+        reset_data(self.model, self.datas[i], self.rest_qpos() if qpos is None else qpos, qvel)
         self.diverged[i] = False
 
     def step(self, ids: np.ndarray | None = None) -> np.ndarray:
@@ -84,8 +80,7 @@ class BatchDuckSim:
                 data.M[:] += m_add[k]
                 mujoco.mj_factorM(model, data)
                 mujoco.mj_step2(model, data)
-                # NaN fails the comparison too (see DuckSim.state_is_sane)
-                if not np.abs(data.qvel).max(initial=0.0) < DIVERGENCE_SPEED:
+                if not velocities_sane(data.qvel):
                     self.diverged[ids[k]] = True
         self.last_ids = ids
         return ids

@@ -76,7 +76,7 @@ def stop_torques(
     slot = np.full(model.ntendon, 4)
     slot[np.concatenate([index.bar_tendons, index.buffer_tendons])] = np.arange(4)
     totals = np.bincount(slot[data.efc_id[:n][is_limit]],
-                         weights=np.abs(data.efc_force[:n][is_limit]), minlength=5)
+                         weights=np.abs(data.efc_force[:n][is_limit]), minlength=5).astype(float)
     return totals[0:2], totals[2:4]
 
 

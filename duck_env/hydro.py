@@ -19,7 +19,8 @@ inertia in MuJoCo's recursive Newton-Euler: ``w = -(S α + ξ ×* S ξ)`` with `
 body's spatial acceleration. The part proportional to the joint accelerations,
 ``Σ_b Y_bᵀ S_b Y_b q̈``, is implicit: it is added to the joint-space inertia matrix between
 ``mj_step1`` and ``mj_step2`` (see :mod:`duck_env.sim`), because the explicit form
-``-m_a a_{n-1}`` diverges once the added mass exceeds the body's own (DESIGN.md §2). The
+``-m_a a_{n-1}`` diverges once the added mass exceeds the body's own (as UUV Simulator,
+Gazebo and WEC-Sim users found). The
 velocity-product part (the bias acceleration ``cdof_dot q̇`` and ``ξ ×* S ξ``, which holds
 the Munk moment) is explicit. Leaving it out would not conserve momentum: a foot
 swinging on its shaft would feel a spurious mean force.

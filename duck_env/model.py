@@ -1,6 +1,6 @@
 """Build the MuJoCo model of the duck-foot vehicle from a :class:`DuckConfig` via ``MjSpec``.
 
-Frames (DESIGN.md §1a): world x forward, z up, y to the left. The hull's axis is body
+Frames: world x forward, z up, y to the left. The hull's axis is body
 x. Each swaying shaft hangs down (-z) from a hinge with a lateral (+y) axis under the
 stern; positive shaft angle φ swings the foot aft, so φ̇ > 0 is the power stroke.
 Each fin is a plate hinged along its shaft. Fin angle θ = 0: both fins of a pair point

@@ -54,6 +54,22 @@ def hydrodynamic_loads(
     return qfrc, inertia, state
 
 
+def reset_data(
+    model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: np.ndarray | None
+) -> None:
+    """Reset ``data`` to ``qpos`` and ``qvel`` (default 0) and recompute its kinematics."""
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = qpos
+    data.qvel[:] = 0.0 if qvel is None else qvel
+    mujoco.mj_forward(model, data)
+
+
+def velocities_sane(qvel: np.ndarray) -> bool:
+    """True while every generalized speed is finite and below ``DIVERGENCE_SPEED``."""
+    # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
+    return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
+
+
 def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
     """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
     if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
@@ -166,12 +182,7 @@ class DuckSim:
 
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Reset to the rest pose (fins at the buffer block) or to the given state."""
-        mujoco.mj_resetData(self.model, self.data)
-        if qpos is None:
-            qpos = self.rest_qpos()
-        self.data.qpos[:] = qpos
-        self.data.qvel[:] = 0.0 if qvel is None else qvel
-        mujoco.mj_forward(self.model, self.data)
+        reset_data(self.model, self.data, self.rest_qpos() if qpos is None else qpos, qvel)
         self.last_hydro = None
 
     def rest_qpos(self) -> np.ndarray:
@@ -216,5 +227,4 @@ class DuckSim:
 
     def state_is_sane(self) -> bool:
         """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""
-        # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
-        return bool(np.abs(self.data.qvel).max(initial=0.0) < DIVERGENCE_SPEED)
+        return velocities_sane(self.data.qvel)

@@ -49,14 +49,17 @@ def swimmer_steps(n: int, env: gym.Env) -> None:
 
 
 def _vector_rate(venv, num_envs: int, steps: int) -> float:
-    """Env steps/s (all sub-envs together) of a Gymnasium or SB3 vector env."""
-    actions = np.full((num_envs,) + venv.action_space.shape[-1:], 0.3, dtype=np.float32)
-    venv.reset()
-    venv.step(actions)
-    start = time.perf_counter()
-    for _ in range(steps):
+    """Env steps/s (all sub-envs together) of a Gymnasium or SB3 vector env; closes it."""
+    try:
+        actions = np.full((num_envs,) + venv.action_space.shape[-1:], 0.3, dtype=np.float32)
+        venv.reset()
         venv.step(actions)
-    return steps * num_envs / (time.perf_counter() - start)
+        start = time.perf_counter()
+        for _ in range(steps):
+            venv.step(actions)
+        return steps * num_envs / (time.perf_counter() - start)
+    finally:
+        venv.close()
 
 
 def vector_table(sizes: list[int], env_steps: int, async_max: int) -> list[dict]:

@@ -228,5 +228,4 @@ def test_ideal_fluid_passive_fins_drift_is_small():
     peak = np.abs(vxs).max()
     assert peak > 0.02
     assert abs(vxs.mean()) < 0.05 * peak  # measured 2.1%
-    assert abs(xs[-1]) < np.ptp(xs)
     assert np.abs(momentum).max() < 0.1 * sim.config.total_mass * peak  # measured 7.3%

@@ -139,17 +139,18 @@ def test_bollard_locked_fins_give_no_net_thrust():
     assert passive_mean > 10 * abs(locked_mean)
 
 
-def test_very_light_fins_stay_stable():
-    """Implicit added mass: fins 10× lighter than their added mass (where an explicit
-    added-mass force is unstable) still run 30 s of the t0 = 1 s baseline finitely,
-    with the fins between their stops (allowing the soft stops' overshoot)."""
+@pytest.mark.parametrize("lightness", [10, 100])
+def test_very_light_fins_stay_stable(lightness):
+    """Implicit added mass: fins 10× and 100× lighter than their added mass (where an
+    explicit added-mass force is unstable) still run 30 s of the t0 = 1 s baseline
+    finitely, with the fins between their stops (allowing the soft stops' overshoot)."""
     cfg0 = DuckConfig()
     mech = cfg0.mechanism
     fin_added = (
         mech.fin_added_mass_coefficient * cfg0.rho * math.pi * mech.fin_chord**2 / 4
         * mech.fin_span
     )
-    run = run_baseline(1.0, 30.0, config=DuckConfig(fin_mass=fin_added / 10))
+    run = run_baseline(1.0, 30.0, config=DuckConfig(fin_mass=fin_added / lightness))
     assert run.truncated and not run.terminated
     assert len(run.obs) == 1500
     assert np.isfinite(run.obs).all()

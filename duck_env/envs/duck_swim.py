@@ -11,6 +11,7 @@ from gymnasium import spaces, utils
 
 from duck_env.config import DuckConfig
 from duck_env.diagnostics import step_diagnostics
+from duck_env.model import ModelIndex
 from duck_env.observation import observation, observation_space, observation_structure
 from duck_env.sim import DuckSim, SimulationDiverged
 
@@ -40,6 +41,23 @@ def check_env_arguments(
                         ("ctrl_cost_weight", ctrl_cost_weight)):
         if not np.isfinite(value):
             raise ValueError(f"{name} must be finite, got {value!r}")
+
+
+def noisy_start(
+    config: DuckConfig, index: ModelIndex, rest_qpos: np.ndarray, nv: int, scale: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Initial (qpos, qvel): uniform noise of ``scale`` on the shaft angles and on all joint
+    velocities; the fins' noise is signed to keep them inside their stops. The draws'
+    order is part of the seeding contract shared by the single and vector envs."""
+    qpos = rest_qpos.copy()
+    qpos[index.shaft_qpos] += rng.uniform(-scale, scale, 2)
+    fin_noise = np.abs(rng.uniform(-scale, scale, 2))
+    if config.fin_mode == "locked_open":
+        fin_noise = -fin_noise  # resting on the limit bar: open no further
+    qpos[index.fin_a_qpos] += fin_noise
+    qpos[index.fin_b_qpos] += fin_noise
+    return qpos, rng.uniform(-scale, scale, nv)
 
 
 def check_action(action: np.ndarray) -> np.ndarray:
@@ -206,14 +224,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        ix, scale = self.sim.index, self._reset_noise_scale
-        qpos = self._rest_qpos.copy()
-        qpos[ix.shaft_qpos] += self.np_random.uniform(-scale, scale, 2)
-        fin_noise = np.abs(self.np_random.uniform(-scale, scale, 2))
-        qpos[ix.fin_a_qpos] += fin_noise
-        qpos[ix.fin_b_qpos] += fin_noise
-        qvel = self.np_random.uniform(-scale, scale, self.model.nv)
-        self.sim.reset(qpos, qvel)
+        self.sim.reset(*noisy_start(self.sim.config, self.sim.index, self._rest_qpos,
+                                    self.model.nv, self._reset_noise_scale, self.np_random))
         self._last_obs = self._get_obs()
         if self.render_mode == "human":
             self.render()
@@ -225,16 +237,18 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         x_before = data.xpos[ix.hull_body, 0]
         data.ctrl[:] = action
         energy = np.zeros(2)
-        diverged = False
+        diverged, completed = False, 0
         try:
             for _ in range(self.frame_skip):
                 self.sim.step()
+                completed += 1
                 energy += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
                 for callback in self.substep_callbacks:
                     callback(self.sim)
         except SimulationDiverged:
             diverged = True
-        power = energy / self.frame_skip
+            self.sim.last_hydro = None  # its forces are not finite: report none
+        power = energy / max(completed, 1)
         if diverged:
             obs = self._last_obs.copy()
             x_velocity = 0.0

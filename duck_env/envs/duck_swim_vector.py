@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
 from duck_env.diagnostics import fin_thrust, hull_axial_drag, stop_torques
-from duck_env.envs.duck_swim import check_action, check_env_arguments
+from duck_env.envs.duck_swim import check_action, check_env_arguments, noisy_start
 from duck_env.observation import observation, observation_space, observation_structure
 
 
@@ -75,7 +75,10 @@ class DuckSwimVectorEnv(VectorEnv):
         return self.config.timestep * self.frame_skip
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """``name`` of this env, once per sub-env (as SyncVectorEnv's ``get_attr``)."""
+        """``name`` of a sub-env, once per sub-env (as SyncVectorEnv's ``get_attr``); the
+        spaces are the single env's."""
+        name = {"observation_space": "single_observation_space",
+                "action_space": "single_action_space"}.get(name, name)
         return (getattr(self, name),) * self.num_envs
 
     # Gymnasium vector API ------------------------------------------------------------
@@ -112,14 +115,9 @@ class DuckSwimVectorEnv(VectorEnv):
         return obs
 
     def _reset_one(self, i: int) -> None:
-        # The same draws in the same order as DuckSwimEnv.reset.
-        ix, scale, rng = self.batch.index, self._reset_noise_scale, self._rngs[i]
-        qpos = self.batch.rest_qpos()
-        qpos[ix.shaft_qpos] += rng.uniform(-scale, scale, 2)
-        fin_noise = np.abs(rng.uniform(-scale, scale, 2))
-        qpos[ix.fin_a_qpos] += fin_noise
-        qpos[ix.fin_b_qpos] += fin_noise
-        self.batch.reset(i, qpos, rng.uniform(-scale, scale, self.batch.model.nv))
+        batch = self.batch
+        self.batch.reset(i, *noisy_start(self.config, batch.index, batch.rest_qpos(),
+                                         batch.model.nv, self._reset_noise_scale, self._rngs[i]))
 
     def step(
         self, actions: np.ndarray
@@ -135,12 +133,14 @@ class DuckSwimVectorEnv(VectorEnv):
             batch.datas[i].ctrl[:] = actions[i]
         x_before = batch.stacked("xpos", running)[:, ix.hull_body, 0]
         energy = np.zeros((self.num_envs, 2))
+        completed = np.zeros(self.num_envs)
         for _ in range(self.frame_skip):
             stepped = batch.step(running)
+            completed[stepped] += 1
             for i in stepped:
                 data = batch.datas[i]
                 energy[i] += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
-        power = energy / self.frame_skip
+        power = energy / np.maximum(completed, 1)[:, None]
         obs = self._observe()
         diverged = batch.diverged.copy()
         obs[diverged] = self._last_obs[diverged]
