@@ -27,7 +27,7 @@ from agents.sinusoidal import SinusoidalPolicy
 
 COLUMNS = (
     ("period (s)", None),
-    ("30-s distance (m)", "distance"),
+    ("{seconds:g}-s distance (m)", "distance"),
     ("mean speed (m/s)", "mean_speed"),
     ("mean power (W)", "mean_power"),
     ("cost of transport (J/m)", "cost_of_transport"),
@@ -36,8 +36,9 @@ COLUMNS = (
 
 
 def markdown_table(rows: list[tuple[float, RunSummary]]) -> str:
-    """Render (period, summary) rows as a Markdown table."""
-    lines = ["| " + " | ".join(name for name, _ in COLUMNS) + " |",
+    """Render (period, summary) rows as a Markdown table (episode length from the runs)."""
+    seconds = rows[0][1].duration if rows else 30.0
+    lines = ["| " + " | ".join(name.format(seconds=seconds) for name, _ in COLUMNS) + " |",
              "|" + "---|" * len(COLUMNS)]
     for period, summary in rows:
         values = [f"{period:g}"] + [f"{getattr(summary, key):.4g}" for _, key in COLUMNS[1:]]

@@ -20,7 +20,7 @@ PRETRAINED = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "pp
 def test_plain_table_keeps_both_periods(capsys):
     main(["--seconds", "2"])
     out = capsys.readouterr().out
-    assert "| period (s) | 30-s distance (m) |" in out
+    assert "| period (s) | 2-s distance (m) |" in out
     rows = [line for line in out.splitlines() if line.startswith("| 2 |")
             or line.startswith("| 1 |")]
     assert len(rows) == 2
