@@ -27,6 +27,17 @@ class RunSummary:
         return asdict(self)
 
 
+def positive_work(power: np.ndarray, dt: float) -> float:
+    """Shaft work (J) of power samples (W, any shape, each held for ``dt`` s), with the
+    negative (regenerative) parts counted as 0: a servo does not recover energy."""
+    return float(np.maximum(power, 0.0).sum() * dt)
+
+
+def cost_of_transport(work: float, distance: float) -> float:
+    """Energy per distance (J/m); inf unless the vehicle went forward."""
+    return work / distance if distance > 0 else float("inf")
+
+
 def rollout(
     env: gym.Env, policy: Any, seed: int | None = 0, record: bool = False
 ) -> tuple[RunSummary, dict[str, np.ndarray]]:
@@ -40,7 +51,7 @@ def rollout(
     x0, state, start = info["x_position"], None, np.ones(1, dtype=bool)
     keys = ("time", "x_position", "shaft_angle", "fin_angle", "power", "stop_force", "fin_force")
     trace: dict[str, list] = {k: [] for k in keys}
-    total_power, positive_work, peak_stop, ret = 0.0, 0.0, 0.0, 0.0
+    total_power, work, peak_stop, ret = 0.0, 0.0, 0.0, 0.0
     steps, diverged, done = 0, False, False
     while not done:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -51,7 +62,7 @@ def rollout(
         ret += reward
         steps += 1
         total_power += float(np.sum(info["power"]))
-        positive_work += float(np.sum(np.maximum(info["power"], 0.0))) * dt
+        work += positive_work(info["power"], dt)
         peak_stop = max(peak_stop, float(np.max(info["stop_force"])))
         if record:
             for k in keys:
@@ -63,8 +74,8 @@ def rollout(
         duration=duration,
         mean_speed=distance / duration,
         mean_power=total_power / max(steps, 1),
-        positive_work=positive_work,
-        cost_of_transport=positive_work / distance if distance > 0 else float("inf"),
+        positive_work=work,
+        cost_of_transport=cost_of_transport(work, distance),
         peak_stop_force=peak_stop,
         episode_return=ret,
         diverged=diverged,

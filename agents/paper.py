@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from agents.evaluation import cost_of_transport, positive_work
 from agents.sinusoidal import SinusoidalPolicy
 from duck_env.config import DuckConfig
 from duck_env.recording import SubstepRecorder, Trace
@@ -291,7 +292,7 @@ def run_metrics(
     stop = trace.stop_torque
     touching = stop > CONTACT_TORQUE
     power = trace.power.sum(axis=1)
-    positive_work = float(np.maximum(trace.power, 0.0).sum() * h)
+    work = positive_work(trace.power, h)
     # Steady paddling: skip the first cycle (it starts from rest), unless the run is short.
     settle = period if duration >= 2.0 * period else 0.0
     after = trace.time > settle + 1e-9
@@ -327,8 +328,8 @@ def run_metrics(
         startup_peak_stop_torque=float(stop[~after].max(initial=0.0)),
         mean_stop_torque=float(stop[touching].mean()) if touching.any() else 0.0,
         mean_power=float(power.mean()),
-        positive_work=positive_work,
-        cost_of_transport=positive_work / distance if distance > 0 else math.inf,
+        positive_work=work,
+        cost_of_transport=cost_of_transport(work, distance),
         tracking_rms_deg=float(np.sqrt(np.mean(error**2))),
         tracking_max_deg=float(np.abs(error).max()),
         power_strokes=power_strokes,
