@@ -139,9 +139,17 @@ class MechanismConfig:
     pair is neglected."""
     fin_hinge_damping: float = 1e-4
     """Viscous friction of the fin hinges and gears (N·m·s/rad)."""
+    fin_lift_slope: float = 0.0
+    """Circulatory lift-curve slope of a fin (1/rad); opt-in. 0 (default): pure Morison,
+    as in the paper. Thin-airfoil theory gives 2π; a plate of aspect ratio A about
+    2π/(1 + 2/A) ≈ 3.5 for 10 × 4 cm. Each strip then feels the normal force
+    -½ρ·a·c·s·|v_t|·v_n (v_t chordwise, v_n normal: ∝ sin 2α, zero broadside) at
+    mid-chord; with the Munk couple of the added mass its centre of pressure is the
+    quarter chord, which keeps a trailing fin folded (see tests/test_lift.py)."""
 
     def __post_init__(self) -> None:
-        _check_positive("mechanism", self, skip=("mount_x", "no_load_speed"))
+        _check_positive("mechanism", self, skip=("mount_x", "no_load_speed", "fin_lift_slope"))
+        _check_range("mechanism", "fin_lift_slope", self.fin_lift_slope, 0.0, 4 * math.pi)
         _check_range("mechanism", "mount_x", self.mount_x, -1.0, 1.0)
         _check_range("mechanism", "shaft_range", self.shaft_range, 0.0, math.pi, low_open=True)
         _check_range(

@@ -62,7 +62,7 @@ def _hull_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
         + strip_added_mass(strip_pos, GAUSS2_WEIGHTS * length, EZ, m_cross)
     )
     buoy = [(np.array([0.0, 0.0, hull.buoyancy_offset]), rho * cfg.gravity * hull.volume)]
-    return [(pos, k)], added, buoy
+    return [(pos, k, np.zeros(len(pos)))], added, buoy
 
 
 def _shaft_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
@@ -76,7 +76,7 @@ def _shaft_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
         pos, GAUSS2_WEIGHTS * length, EY, m_cross
     )
     buoy = [(np.array([0.0, 0.0, -length / 2]), rho * cfg.gravity * cfg.shaft_volume)]
-    return [(pos, k)], added, buoy
+    return [(pos, k, np.zeros(len(pos)))], added, buoy
 
 
 def _fin_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
@@ -88,12 +88,13 @@ def _fin_element(cfg: DuckConfig) -> tuple[list, np.ndarray, list]:
     k = np.zeros((4, 3))
     k[:, 1] = k_normal
     strip_pos = np.stack([np.full(2, chord / 2), np.zeros(2), (GAUSS2_NODES - 0.5) * span], 1)
+    lift = np.full(4, 0.5 * rho * mech.fin_lift_slope * chord * span / 4)
     c_a = mech.fin_added_mass_coefficient
     added = strip_added_mass(
         strip_pos, GAUSS2_WEIGHTS * span, EY, c_a * rho * math.pi * chord**2 / 4
     ) + rotational_added_inertia(EZ, c_a * rho * math.pi * chord**4 / 128 * span)
     buoy = [(np.array([chord / 2, 0.0, 0.0]), rho * cfg.gravity * cfg.fin_volume)]
-    return [(pos, k)], added, buoy
+    return [(pos, k, lift)], added, buoy
 
 
 def _velocity_map(points: np.ndarray) -> np.ndarray:
@@ -117,12 +118,15 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
             dof_mask[i, model.dof_bodyid == chain] = 1.0
             chain = model.body_parentid[chain]
 
-    point_body, point_pos, point_k, buoy_body, buoy_pos, buoy_force, added = ([] for _ in range(7))
+    point_body, point_pos, point_k, point_lift, buoy_body, buoy_pos, buoy_force, added = (
+        [] for _ in range(8)
+    )
     for i, (_, (drag, mass, buoy)) in enumerate(bodies):
-        for pos, k in drag:
+        for pos, k, lift in drag:
             point_body += [i] * len(pos)
             point_pos.append(pos)
             point_k.append(k)
+            point_lift.append(lift)
         for pos, force in buoy:
             buoy_body.append(i)
             buoy_pos.append(pos)
@@ -143,6 +147,7 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
         point_map=point_map,
         point_outer=np.einsum("pki,pkj->pkij", point_map, point_map).reshape(-1, 36),
         point_k=np.concatenate(point_k),
+        point_lift=np.concatenate(point_lift),
         point_select=(select == point_body[None]).astype(float),
         buoy_body=buoy_body,
         buoy_pos=buoy_pos,

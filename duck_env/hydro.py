@@ -53,6 +53,7 @@ class HydroTables:
     point_body: np.ndarray  # (P,) index into body_ids
     point_pos: np.ndarray  # (P, 3) body-frame position (m)
     point_k: np.ndarray  # (P, 3) per-axis drag coefficient ½ρC_D·A (kg/m)
+    point_lift: np.ndarray  # (P,) ½ρ·a·A (kg/m): normal force -κ|v_x|v_y on body y (fins)
     point_select: np.ndarray  # (B, P) 1.0 where the point belongs to the body
     point_map: np.ndarray  # (P, 3, 6) body twist -> point velocity, G_p = [-[p]x, I]
     point_outer: np.ndarray  # (P*3, 36) G_p[k]ᵀ G_p[k] per point and axis, flattened
@@ -168,9 +169,15 @@ def drag_point_forces(
     vel = (tables.point_map @ twists[..., tables.point_body, :, None])[..., 0]  # G_p ξ
     speed = np.abs(vel)
     force = -tables.point_k * vel * speed
+    slope = 2.0 * tables.point_k * speed  # -dF_i/dv_i (kg/s)
+    if tables.point_lift.any():
+        # Circulatory normal force of a plate, -κ|v_t|v_n; only its own-axis slope enters
+        # the implicit damping (the cross term would make D non-symmetric).
+        circulation = tables.point_lift * speed[..., 0]
+        force[..., 1] -= circulation * vel[..., 1]
+        slope[..., 1] += circulation
     # G_pᵀ F = [p × F, F]
     wrench = (np.swapaxes(tables.point_map, -1, -2) @ force[..., None])[..., 0]
-    slope = 2.0 * tables.point_k * speed  # -dF_i/dv_i (kg/s)
     weights = tables.point_select[:, :, None] * slope[..., None, :, :]  # (..., B, P, 3)
     lead = weights.shape[:-2]
     damping = weights.reshape(lead + (-1,)) @ tables.point_outer
