@@ -516,7 +516,10 @@ def train(
         norm["gamma"] = gamma
 
     venv = make_vec_env(config)
-    eval_venv = make_vec_env(config, n_envs=1, kind="dummy")
+    # SB3 syncs VecNormalize statistics along identical wrapper chains: the eval env must
+    # be of the same kind as the training env when that adds a VecMonitor (native).
+    eval_kind = "native" if config["vec_env"] == "native" else "dummy"
+    eval_venv = make_vec_env(config, n_envs=1, kind=eval_kind)
     eval_venv.seed(config["seed"] + 10_000)
     if use_norm:
         eval_venv = VecNormalize(eval_venv, training=False, **{**norm, "norm_reward": False})

@@ -39,6 +39,7 @@ def test_config_precedence(tmp_path):
 @pytest.mark.parametrize(
     "algo, extra",
     [("ppo", ["--hp", "n_steps=256", "--hp", "batch_size=128"]),
+     ("ppo", ["--hp", "n_steps=256", "--hp", "batch_size=128", "--vec-env", "native"]),
      ("sac", ["--hp", "learning_starts=500", "--hp", "buffer_size=5000",
               "--hp", "batch_size=64"])],
 )
