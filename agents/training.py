@@ -2,9 +2,9 @@
 
 The run is described by one nested config (a dict, written to ``<run>/config.yaml``):
 
-* ``algo``, ``total_timesteps``, ``seed``, ``n_envs``, ``vec_env`` (``subproc`` or
-  ``dummy``), ``torch_threads`` (per process), ``clock_period`` (``null``, or a period in
-  s for :class:`agents.wrappers.ClockObservation`);
+* ``algo``, ``total_timesteps``, ``seed``, ``n_envs``, ``vec_env`` (``native``,
+  ``dummy`` or ``subproc``), ``torch_threads`` (per process), ``clock_period``
+  (``null``, or a period in s for :class:`agents.wrappers.ClockObservation`);
 * ``normalize``: :class:`~stable_baselines3.common.vec_env.VecNormalize` arguments
   (its ``gamma`` is the algorithm's);
 * ``hyperparams``: keyword arguments of ``PPO`` / ``SAC`` (``policy_kwargs`` may name
@@ -19,7 +19,10 @@ Defaults start from rl-baselines3-zoo's PPO Swimmer settings (a MuJoCo swimmer w
 similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.98,
 learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
 
-The 4 envs run in one process (``DummyVecEnv``) by default: on our 2-core machines it
+The 4 envs run in the batched native vector env (``vec_env: native``) by default: the
+same MDP as a ``DummyVecEnv`` of single envs bit for bit (the default 1 M-step run gives
+identical policy weights either way), in 805.6 s instead of ~1,160 s here. Before it,
+the default was ``DummyVecEnv``: on our 2-core machines it
 measured as fast as, or faster than, ``SubprocVecEnv`` (PPO 1M-step-config, 16k steps:
 dummy 4 envs 1,414 steps/s, subproc 4 workers 1,200; 2 envs: dummy 1,129-1,192, subproc
 1,046-1,176), because each env step is only ~0.5 ms and the pipe round trip to the
@@ -64,7 +67,7 @@ COMMON_DEFAULTS: dict[str, Any] = {
     "total_timesteps": 1_000_000,
     "seed": 0,
     "n_envs": 4,
-    "vec_env": "dummy",
+    "vec_env": "native",
     "torch_threads": 1,
     "device": "cpu",
     "clock_period": None,
@@ -247,12 +250,20 @@ def _make_env(env_kwargs: dict[str, Any], clock_period: float | None, torch_thre
     return Monitor(env)
 
 
+def vec_env_kind(config: dict[str, Any]) -> str:
+    """The VecEnv kind a run uses: ``config["vec_env"]``, except that the clock wrapper
+    (a per-env Gymnasium wrapper) needs single envs, so ``native`` becomes ``dummy``."""
+    if config["vec_env"] == "native" and config.get("clock_period") is not None:
+        return "dummy"
+    return config["vec_env"]
+
+
 def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None):
     """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     n_envs = config["n_envs"] if n_envs is None else n_envs
-    kind = config["vec_env"] if kind is None else kind
+    kind = vec_env_kind(config) if kind is None else kind
     thunk = partial(
         _make_env, config["env_kwargs"], config.get("clock_period"), config["torch_threads"]
     )
@@ -262,8 +273,6 @@ def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | 
 
         from agents.native_vec_env import DuckSwimSB3VecEnv
 
-        if config.get("clock_period") is not None:
-            raise ValueError("clock_period is not supported with vec_env='native'")
         return VecMonitor(DuckSwimSB3VecEnv(n_envs, **build_env_kwargs(config["env_kwargs"])))
     if kind == "subproc" and n_envs > 1:
         # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.
@@ -518,7 +527,7 @@ def train(
     venv = make_vec_env(config)
     # SB3 syncs VecNormalize statistics along identical wrapper chains: the eval env must
     # be of the same kind as the training env when that adds a VecMonitor (native).
-    eval_kind = "native" if config["vec_env"] == "native" else "dummy"
+    eval_kind = "native" if vec_env_kind(config) == "native" else "dummy"
     eval_venv = make_vec_env(config, n_envs=1, kind=eval_kind)
     eval_venv.seed(config["seed"] + 10_000)
     if use_norm:
