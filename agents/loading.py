@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.env_access import env_attribute
+from agents.env_access import batch_and_clock, env_attribute
 from agents.wrappers import clock_features
 
 MODEL_FILE = "model.zip"
@@ -45,12 +45,7 @@ class TrainedPolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        obs = np.asarray(observation, dtype=np.float64)
-        batched = obs.ndim == 2
-        obs = np.atleast_2d(obs)
-        clock = np.zeros(len(obs)) if state is None else np.array(state, dtype=float).reshape(-1)
-        if episode_start is not None:
-            clock = np.where(np.asarray(episode_start, dtype=bool).reshape(-1), 0.0, clock)
+        obs, batched, clock = batch_and_clock(observation, state, episode_start)
         if self.clock_period is not None:
             obs = np.concatenate([obs, clock_features(clock, self.clock_period)], axis=1)
         if self.vecnormalize is not None:

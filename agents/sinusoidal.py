@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.env_access import env_attribute
+from agents.env_access import batch_and_clock, env_attribute
 
 
 class SinusoidalPolicy:
@@ -69,12 +69,7 @@ class SinusoidalPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Actions for one observation (obs_dim,) or a batch (n, obs_dim), and the new clocks."""
-        obs = np.asarray(observation, dtype=float)
-        batched = obs.ndim == 2
-        obs = np.atleast_2d(obs)
-        clock = np.zeros(len(obs)) if state is None else np.array(state, dtype=float).reshape(-1)
-        if episode_start is not None:
-            clock = np.where(np.asarray(episode_start, dtype=bool).reshape(-1), 0.0, clock)
+        obs, batched, clock = batch_and_clock(observation, state, episode_start)
         angle_ref, rate_ref = self.reference(clock + 0.5 * self.dt)
         torque = self.kp * (angle_ref - obs[:, self._angle]) + self.kd * (
             rate_ref - obs[:, self._speed]

@@ -91,9 +91,3 @@ class BatchDuckSim:
         if len(ids) == 0:
             return np.empty((0,) + np.shape(getattr(self.datas[0], name)))
         return np.stack([getattr(self.datas[i], name) for i in ids])
-
-    def state_bytes(self) -> int:
-        """Memory of one simulation's ``MjData`` (bytes), the per-vehicle state cost."""
-        data = self.datas[0]
-        return int(sum(getattr(data, f).nbytes for f in dir(data)
-                       if isinstance(getattr(data, f, None), np.ndarray)))

@@ -134,15 +134,14 @@ class DuckSim:
             self._calibrate_constraint_weights()
         self.reset()
 
-    def _kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Orientations (B, 3, 3), Plücker transforms (B, 6, 6) and body Jacobians
-        (B, nv, 6) of the hydro bodies, from the kinematics already in ``data``."""
+    def _jacobians(self) -> np.ndarray:
+        """Body Jacobians (B, nv, 6) of the hydro bodies from the kinematics in ``data``."""
         data = self.data
-        xmat = data.xmat[self._bodies].reshape(-1, 3, 3)
         transforms = hydro.body_transforms(
-            data.xpos[self._bodies], xmat, data.subtree_com[self._roots]
+            data.xpos[self._bodies], data.xmat[self._bodies].reshape(-1, 3, 3),
+            data.subtree_com[self._roots],
         )
-        return xmat, transforms, hydro.body_jacobians(transforms, data.cdof, self.tables.dof_mask)
+        return hydro.body_jacobians(transforms, data.cdof, self.tables.dof_mask)
 
     def full_inertia(self) -> np.ndarray:
         """Dense joint-space inertia (nv, nv) at the current state: rigid plus added mass."""
@@ -150,7 +149,7 @@ class DuckSim:
         mujoco.mj_forward(model, data)
         rigid = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, data, rigid)
-        return rigid + hydro.generalized_inertia(self._kinematics()[2], self.tables.added_mass)
+        return rigid + hydro.generalized_inertia(self._jacobians(), self.tables.added_mass)
 
     def _calibrate_constraint_weights(self) -> None:
         """Size the constraints' softness by the inertia the water gives them.
