@@ -1,10 +1,12 @@
-"""Many vehicles of one model, their water loads computed in one vectorized pass per substep.
+"""Many vehicles of one model, stepped together by one :mod:`duck_env.stepping` stepper.
 
-MuJoCo still steps each ``MjData`` (``mj_step1``/``mj_step2`` per simulation: the
-implicit added mass must enter ``data.M`` between them, which ``mujoco.batch`` allows
-only through C callbacks), but :func:`duck_env.sim.hydrodynamic_loads` runs once over all
-of them, so the per-simulation Python work is a few calls instead of ~20 NumPy ops.
-Each simulation follows exactly the arithmetic of :class:`~duck_env.sim.DuckSim`.
+With the compiled kernel a call advances every simulation by a whole control step in C
+(on ``num_threads`` threads); on the NumPy path the water loads of all simulations are
+one vectorized :func:`~duck_env.hydro.hydrodynamic_loads` per substep. Either way each
+simulation follows exactly the arithmetic of a single :class:`~duck_env.sim.DuckSim` on
+the same backend, and the per-simulation records land in contiguous arrays
+(:class:`~duck_env.stepping.StepOutputs`) that the vector env reads without touching
+the N ``MjData``.
 """
 
 from __future__ import annotations
@@ -13,35 +15,53 @@ import mujoco
 import numpy as np
 
 from duck_env.config import DuckConfig
-from duck_env.sim import DuckSim, HydroState, hydrodynamic_loads, reset_data, velocities_sane
+from duck_env.hydro import HydroState
+from duck_env.sim import DuckSim, reset_data
+from duck_env.stepping import StepOutputs, make_stepper
 
 
 class BatchDuckSim:
     """``num_sims`` vehicles of one config, stepped together.
 
     Attributes: ``model`` (shared, with constraint weights calibrated as in ``DuckSim``),
-    ``datas`` (one ``MjData`` each), ``diverged`` (bool per simulation; a diverged
-    simulation is no longer stepped until :meth:`reset`), ``last_hydro`` (batched
-    :class:`HydroState` of the last substep, rows in ``last_ids`` order).
+    ``datas`` (one ``MjData`` each), ``outputs`` (the stepper's per-simulation records,
+    refreshed for the simulations of each :meth:`advance` and :meth:`reset`),
+    ``hydro_fresh`` (bool per simulation: a substep has run since its reset and it has not
+    diverged, so its hydrodynamic state in ``outputs`` is meaningful).
+
+    Args: ``config``, ``num_sims``, ``num_threads`` (threads of the compiled kernel) and
+    ``backend`` (see :mod:`duck_env.kernel`).
     """
 
-    def __init__(self, config: DuckConfig | None = None, num_sims: int = 1):
+    def __init__(self, config: DuckConfig | None = None, num_sims: int = 1, *,
+                 num_threads: int = 1, backend: str | None = None):
         if not (isinstance(num_sims, (int, np.integer)) and num_sims >= 1):
             raise ValueError(f"num_sims must be an integer >= 1, got {num_sims!r}")
-        self._template = DuckSim(config)
+        if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
+            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+        self._template = DuckSim(config, backend=backend)
         self.config = self._template.config
         self.model, self.index, self.tables = (
             self._template.model, self._template.index, self._template.tables
         )
         self.num_sims = int(num_sims)
         self.datas = [mujoco.MjData(self.model) for _ in range(self.num_sims)]
-        self.diverged = np.zeros(self.num_sims, dtype=bool)
-        self.last_hydro: HydroState | None = None
-        self.last_ids = np.arange(0)
-        self._bodies, self._roots = self._template._bodies, self._template._roots
-        self._m_index = self._template._m_index
+        self.stepper = make_stepper(self.model, self.index, self.tables, self.datas,
+                                    int(num_threads), self._template.backend)
+        self.outputs: StepOutputs = self.stepper.outputs
+        self.hydro_fresh = np.zeros(self.num_sims, dtype=bool)
         for i in range(self.num_sims):
             self.reset(i)
+
+    @property
+    def backend(self) -> str:
+        """``"c"`` or ``"numpy"``."""
+        return self.stepper.backend
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Bool per simulation: it diverged and is no longer stepped until :meth:`reset`."""
+        return self.outputs.diverged.astype(bool)
 
     def rest_qpos(self) -> np.ndarray:
         """See :meth:`DuckSim.rest_qpos`."""
@@ -50,44 +70,20 @@ class BatchDuckSim:
     def reset(self, i: int, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None):
         """Reset simulation ``i`` as :meth:`DuckSim.reset` does."""
         reset_data(self.model, self.datas[i], self.rest_qpos() if qpos is None else qpos, qvel)
-        self.diverged[i] = False
+        self.outputs.diverged[i] = 0
+        self.hydro_fresh[i] = False
+        self.stepper.advance(np.array([i]), 0)
 
-    def step(self, ids: np.ndarray | None = None) -> np.ndarray:
-        """One physics substep of simulations ``ids`` (default: all not diverged).
+    def advance(self, ids: np.ndarray | None, substeps: int,
+                ctrl: np.ndarray | None = None) -> None:
+        """Advance simulations ``ids`` (default all) by ``substeps`` physics steps, with
+        controls ``ctrl`` (num_sims, nu) if given. A simulation that diverges is flagged in
+        ``outputs.diverged`` and skipped from then on, instead of raising."""
+        self.stepper.advance(ids, substeps, ctrl)
+        ids = slice(None) if ids is None else ids
+        self.hydro_fresh[ids] |= self.outputs.completed[ids] > 0
+        self.hydro_fresh &= self.outputs.diverged == 0
 
-        Returns the ids stepped. Simulations that diverge in this substep are flagged in
-        ``diverged`` (and skipped from then on) instead of raising.
-        """
-        ids = np.flatnonzero(~self.diverged) if ids is None else np.asarray(ids)
-        ids = ids[~self.diverged[ids]]
-        model, datas = self.model, self.datas
-        active = [datas[i] for i in ids]
-        for data in active:
-            mujoco.mj_step1(model, data)
-        if active:
-            qfrc, inertia, self.last_hydro = hydrodynamic_loads(
-                self.tables, model.opt.timestep,
-                np.stack([d.xpos[self._bodies] for d in active]),
-                np.stack([d.xmat[self._bodies] for d in active]).reshape(len(ids), -1, 3, 3),
-                np.stack([d.subtree_com[self._roots] for d in active]),
-                np.stack([d.cdof for d in active]),
-                np.stack([d.cdof_dot for d in active]),
-                np.stack([d.qvel for d in active]),
-            )
-            m_add = inertia.reshape(len(ids), -1)[:, self._m_index]
-            for k, data in enumerate(active):
-                data.qfrc_applied[:] = qfrc[k]
-                data.M[:] += m_add[k]
-                mujoco.mj_factorM(model, data)
-                mujoco.mj_step2(model, data)
-                if not velocities_sane(data.qvel):
-                    self.diverged[ids[k]] = True
-        self.last_ids = ids
-        return ids
-
-    def stacked(self, name: str, ids: np.ndarray | None = None) -> np.ndarray:
-        """``MjData`` field ``name`` of simulations ``ids`` (default all), stacked."""
-        ids = range(self.num_sims) if ids is None else ids
-        if len(ids) == 0:
-            return np.empty((0,) + np.shape(getattr(self.datas[0], name)))
-        return np.stack([getattr(self.datas[i], name) for i in ids])
+    def hydro_state(self, ids: np.ndarray) -> HydroState:
+        """Hydrodynamic state (copies) of the last substep of simulations ``ids``."""
+        return self.outputs.hydro_state(ids)

@@ -6,12 +6,11 @@ The array functions accept a leading batch axis, for the native vector env; the
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
-from duck_env.hydro import HydroTables
+from duck_env.hydro import HydroState, HydroTables
 from duck_env.model import ModelIndex
-from duck_env.sim import DuckSim, HydroState
+from duck_env.sim import DuckSim
 
 
 def _rows(tables: HydroTables, bodies: np.ndarray) -> np.ndarray:
@@ -58,26 +57,10 @@ def hull_drag(sim: DuckSim) -> float:
 
 
 def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right)."""
-    return stop_torques(sim.model, sim.index, sim.data)
-
-
-def stop_torques(
-    model: mujoco.MjModel, index: ModelIndex, data: mujoco.MjData
-) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint torques (N·m) of the limit bars and buffer blocks, each (left, right).
-
-    Each is the force of a limit on the tendon (θa + θb)/2, i.e. the torque about the
-    pair's mean angle; half of it acts on each fin hinge.
-    """
-    n = data.nefc
-    is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
-    # slot of each tendon: bar left, bar right, buffer left, buffer right
-    slot = np.full(model.ntendon, 4)
-    slot[np.concatenate([index.bar_tendons, index.buffer_tendons])] = np.arange(4)
-    totals = np.bincount(slot[data.efc_id[:n][is_limit]],
-                         weights=np.abs(data.efc_force[:n][is_limit]), minlength=5).astype(float)
-    return totals[0:2], totals[2:4]
+    """Constraint torques (N·m) of the limit bars and buffer blocks after the last substep,
+    each (left, right); see :func:`duck_env.stepping.stop_torques`."""
+    stop = sim.stepper.outputs.stop[0]
+    return stop[0:2].copy(), stop[2:4].copy()
 
 
 def step_diagnostics(sim: DuckSim) -> dict[str, np.ndarray | float]:

@@ -212,3 +212,54 @@ def added_mass_wrenches(
     """Total added-mass wrenches (..., B, 6): ``-S_b Y_b q̈`` plus the velocity part ``bias``."""
     accel = (qacc[..., None, None, :] @ jacobians)[..., 0, :]
     return bias - (tables.added_mass @ accel[..., None])[..., 0]
+
+
+@dataclass
+class HydroState:
+    """Hydrodynamic quantities of the last substep, per hydro body, in body axes.
+
+    Wrenches are ``[torque about body origin (N·m), force (N)]``.
+    """
+
+    jacobians: np.ndarray  # (B, nv, 6)
+    drag: np.ndarray  # (B, 6)
+    buoyancy: np.ndarray  # (B, 6)
+    added_mass_bias: np.ndarray  # (B, 6) velocity-product part of the added-mass wrench
+
+    def added_mass(self, qacc: np.ndarray, tables: HydroTables) -> np.ndarray:
+        """Added-mass reaction wrenches (B, 6) for the accelerations ``qacc`` of that step."""
+        return added_mass_wrenches(self.jacobians, qacc, self.added_mass_bias, tables)
+
+
+def hydrodynamic_loads(
+    tables: HydroTables,
+    timestep: float,
+    xpos: np.ndarray,
+    xmat: np.ndarray,
+    ref: np.ndarray,
+    cdof: np.ndarray,
+    cdof_dot: np.ndarray,
+    qvel: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, HydroState]:
+    """Water loads of one substep, for one simulation or a batch (leading axes ``...``).
+
+    Args: the hydro bodies' origins ``xpos`` (..., B, 3) and orientations ``xmat``
+    (..., B, 3, 3), the point MuJoCo's ``cdof``/``cvel`` refer to ``ref`` (..., B, 3),
+    ``cdof`` and ``cdof_dot`` (..., nv, 6) and ``qvel`` (..., nv), all as left by
+    ``mj_step1``. Returns the explicit generalized force (..., nv) — drag, buoyancy and
+    the velocity-product added-mass terms — the matrix (..., nv, nv) to add to the
+    joint-space inertia — added mass plus ``h·D``, the drag's damping linearized
+    implicitly as MuJoCo's own implicit damping — and the per-body state for diagnostics.
+    """
+    transforms = body_transforms(xpos, xmat, ref)
+    jac = body_jacobians(transforms, cdof, tables.dof_mask)
+    twists = (qvel[..., None, None, :] @ jac)[..., 0, :]
+    bias_com = tables.dof_mask @ (cdof_dot * qvel[..., :, None])
+    bias_accel = (bias_com[..., None, :] @ transforms)[..., 0, :]
+    _, drag, damping = drag_point_forces(twists, tables)
+    buoyancy = buoyancy_wrenches(xmat, tables)
+    am_bias = added_mass_bias(twists, bias_accel, tables)
+    qfrc = generalized_force(jac, drag + buoyancy + am_bias)
+    inertia = generalized_inertia(jac, tables.added_mass + timestep * damping)
+    state = HydroState(jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias)
+    return qfrc, inertia, state

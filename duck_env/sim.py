@@ -1,12 +1,12 @@
-"""One physics substep of the vehicle: kinematics -> hydrodynamics -> integration.
+"""One vehicle: its compiled model and data, stepped with Morison hydrodynamics.
 
-This is the only code that steps the simulation; the env, scripts and tests call it.
+The substeps themselves (kinematics -> water loads -> integration) run in
+:mod:`duck_env.stepping`, compiled or in NumPy; the env, scripts and tests call this.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -14,44 +14,11 @@ import numpy as np
 from duck_env import hydro
 from duck_env.config import DuckConfig
 from duck_env.elements import build_hydro_tables
+from duck_env.hydro import HydroState
 from duck_env.model import build_model
+from duck_env.stepping import DIVERGENCE_SPEED, _as_slice, make_stepper, velocities_sane
 
-# A generalized velocity this large (m/s or rad/s) means the integration has blown up.
-DIVERGENCE_SPEED = 1e3
-
-
-def hydrodynamic_loads(
-    tables: hydro.HydroTables,
-    timestep: float,
-    xpos: np.ndarray,
-    xmat: np.ndarray,
-    ref: np.ndarray,
-    cdof: np.ndarray,
-    cdof_dot: np.ndarray,
-    qvel: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, HydroState]:
-    """Water loads of one substep, for one simulation or a batch (leading axes ``...``).
-
-    Args: the hydro bodies' origins ``xpos`` (..., B, 3) and orientations ``xmat``
-    (..., B, 3, 3), the point MuJoCo's ``cdof``/``cvel`` refer to ``ref`` (..., B, 3),
-    ``cdof`` and ``cdof_dot`` (..., nv, 6) and ``qvel`` (..., nv), all as left by
-    ``mj_step1``. Returns the explicit generalized force (..., nv) — drag, buoyancy and
-    the velocity-product added-mass terms — the matrix (..., nv, nv) to add to the
-    joint-space inertia — added mass plus ``h·D``, the drag's damping linearized
-    implicitly as MuJoCo's own implicit damping — and the per-body state for diagnostics.
-    """
-    transforms = hydro.body_transforms(xpos, xmat, ref)
-    jac = hydro.body_jacobians(transforms, cdof, tables.dof_mask)
-    twists = (qvel[..., None, None, :] @ jac)[..., 0, :]
-    bias_com = tables.dof_mask @ (cdof_dot * qvel[..., :, None])
-    bias_accel = (bias_com[..., None, :] @ transforms)[..., 0, :]
-    _, drag, damping = hydro.drag_point_forces(twists, tables)
-    buoyancy = hydro.buoyancy_wrenches(xmat, tables)
-    am_bias = hydro.added_mass_bias(twists, bias_accel, tables)
-    qfrc = hydro.generalized_force(jac, drag + buoyancy + am_bias)
-    inertia = hydro.generalized_inertia(jac, tables.added_mass + timestep * damping)
-    state = HydroState(jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias)
-    return qfrc, inertia, state
+__all__ = ["DIVERGENCE_SPEED", "DuckSim", "SimulationDiverged", "reset_data", "velocities_sane"]
 
 
 def reset_data(
@@ -64,40 +31,8 @@ def reset_data(
     mujoco.mj_forward(model, data)
 
 
-def velocities_sane(qvel: np.ndarray) -> bool:
-    """True while every generalized speed is finite and below ``DIVERGENCE_SPEED``."""
-    # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
-    return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
-
-
-def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
-    """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
-    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
-        return slice(int(ids[0]), int(ids[0]) + len(ids))
-    if len(ids) and (ids == ids[0]).all():
-        return slice(int(ids[0]), int(ids[0]) + 1)  # broadcasts against the bodies
-    return ids
-
-
 class SimulationDiverged(RuntimeError):
     """The state became non-finite or absurdly fast; the simulation cannot continue."""
-
-
-@dataclass
-class HydroState:
-    """Hydrodynamic quantities of the last substep, per hydro body, in body axes.
-
-    Wrenches are ``[torque about body origin (N·m), force (N)]``.
-    """
-
-    jacobians: np.ndarray  # (B, nv, 6)
-    drag: np.ndarray  # (B, 6)
-    buoyancy: np.ndarray  # (B, 6)
-    added_mass_bias: np.ndarray  # (B, 6) velocity-product part of the added-mass wrench
-
-    def added_mass(self, qacc: np.ndarray, tables: hydro.HydroTables) -> np.ndarray:
-        """Added-mass reaction wrenches (B, 6) for the accelerations ``qacc`` of that step."""
-        return hydro.added_mass_wrenches(self.jacobians, qacc, self.added_mass_bias, tables)
 
 
 class DuckSim:
@@ -109,6 +44,8 @@ class DuckSim:
             benchmarks and comparisons.
         spec_hook: optional edit of the ``MjSpec`` before compiling (see
             :func:`duck_env.model.build_model`).
+        backend: ``"auto"``, ``"c"`` or ``"numpy"`` (see :mod:`duck_env.kernel`);
+            default: the ``DUCK_ENV_BACKEND`` environment variable, else ``auto``.
     """
 
     def __init__(
@@ -117,22 +54,35 @@ class DuckSim:
         *,
         hydrodynamics: bool = True,
         spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+        backend: str | None = None,
     ):
         self.config = config if config is not None else DuckConfig()
         self.model, self.index = build_model(self.config, spec_hook)
         self.data = mujoco.MjData(self.model)
         self.tables = build_hydro_tables(self.config, self.model, self.index)
         self.hydrodynamics = hydrodynamics
-        # Flat dense index of each stored entry of MuJoCo's CSR inertia matrix data.M.
-        nv = self.model.nv
-        self._m_index = np.repeat(np.arange(nv), self.model.M_rownnz) * nv + self.model.M_colind
         # Views instead of copies where the hydro bodies (and their roots) are contiguous.
         self._bodies = _as_slice(self.tables.body_ids)
         self._roots = _as_slice(self.tables.root_ids)
-        self.last_hydro: HydroState | None = None
+        self._hydro_fresh = False  # a substep has run since the last reset
         if hydrodynamics:
             self._calibrate_constraint_weights()
+        self.stepper = make_stepper(self.model, self.index, self.tables, [self.data],
+                                    backend=backend)
         self.reset()
+
+    @property
+    def backend(self) -> str:
+        """``"c"`` (compiled kernel) or ``"numpy"``: what steps this simulation."""
+        return self.stepper.backend
+
+    @property
+    def last_hydro(self) -> HydroState | None:
+        """Hydrodynamic state of the last substep (a copy); ``None`` before the first
+        substep after a reset, after a divergence, or without hydrodynamics."""
+        if not (self._hydro_fresh and self.hydrodynamics):
+            return None
+        return self.stepper.outputs.hydro_state(0)
 
     def _jacobians(self) -> np.ndarray:
         """Body Jacobians (B, nv, 6) of the hydro bodies from the kinematics in ``data``."""
@@ -182,7 +132,9 @@ class DuckSim:
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Reset to the rest pose (fins at the buffer block) or to the given state."""
         reset_data(self.model, self.data, self.rest_qpos() if qpos is None else qpos, qvel)
-        self.last_hydro = None
+        self.stepper.outputs.diverged[0] = 0
+        self.stepper.advance(None, 0)  # snapshot the reset state into the outputs
+        self._hydro_fresh = False
 
     def rest_qpos(self) -> np.ndarray:
         """Generalized position at rest: hull at the origin, shafts vertical, fins folded."""
@@ -200,29 +152,48 @@ class DuckSim:
         Raises:
             SimulationDiverged: if the state is no longer finite and bounded.
         """
-        model, data = self.model, self.data
-        mujoco.mj_step1(model, data)
-        if self.hydrodynamics:
-            self._apply_hydrodynamics()
-        mujoco.mj_step2(model, data)
-        if not self.state_is_sane():
-            finite = np.isfinite(data.qvel)
-            fastest = np.abs(data.qvel[finite]).max(initial=0.0)
-            raise SimulationDiverged(
-                f"simulation diverged at t = {data.time:.4f} s ({np.count_nonzero(~finite)} "
-                f"non-finite velocities; largest finite |qvel| = {fastest:.3g})"
-            )
+        self.advance(1)
+        if self.stepper.outputs.diverged[0]:
+            raise self._divergence()
 
-    def _apply_hydrodynamics(self) -> None:
-        model, data = self.model, self.data
-        qfrc, inertia, self.last_hydro = hydrodynamic_loads(
-            self.tables, model.opt.timestep, data.xpos[self._bodies],
-            data.xmat[self._bodies].reshape(-1, 3, 3), data.subtree_com[self._roots],
-            data.cdof, data.cdof_dot, data.qvel,
+    def advance(
+        self, substeps: int, callbacks: Sequence[Callable[[DuckSim], None]] = ()
+    ) -> tuple[int, np.ndarray, bool]:
+        """Advance up to ``substeps`` physics steps in one call to the stepper, or one at a
+        time with each of ``callbacks(sim)`` after every substep.
+
+        Returns ``(completed, mean shaft power (2,) W over them, diverged)``; stops at a
+        divergence instead of raising (a diverged simulation stays put until reset).
+        """
+        out = self.stepper.outputs
+        if callbacks:
+            completed, power_sum = 0, np.zeros(2)
+            for _ in range(substeps):
+                self.stepper.advance(None, 1, hydrodynamics=self.hydrodynamics)
+                if out.diverged[0]:
+                    break
+                completed += 1
+                power_sum += out.power_sum[0]
+                self._hydro_fresh = True
+                for callback in callbacks:
+                    callback(self)
+        else:
+            self.stepper.advance(None, substeps, hydrodynamics=self.hydrodynamics)
+            completed, power_sum = int(out.completed[0]), out.power_sum[0].copy()
+            self._hydro_fresh = self._hydro_fresh or completed > 0
+        diverged = bool(out.diverged[0])
+        if diverged:
+            self._hydro_fresh = False  # the last loads may not be finite: report none
+        return completed, power_sum / max(completed, 1), diverged
+
+    def _divergence(self) -> SimulationDiverged:
+        data = self.data
+        finite = np.isfinite(data.qvel)
+        fastest = np.abs(data.qvel[finite]).max(initial=0.0)
+        return SimulationDiverged(
+            f"simulation diverged at t = {data.time:.4f} s ({np.count_nonzero(~finite)} "
+            f"non-finite velocities; largest finite |qvel| = {fastest:.3g})"
         )
-        data.qfrc_applied[:] = qfrc
-        data.M[:] += inertia.ravel()[self._m_index]
-        mujoco.mj_factorM(model, data)
 
     def state_is_sane(self) -> bool:
         """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""

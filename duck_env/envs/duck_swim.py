@@ -13,7 +13,7 @@ from duck_env.config import DuckConfig
 from duck_env.diagnostics import step_diagnostics
 from duck_env.model import ModelIndex
 from duck_env.observation import observation, observation_space, observation_structure
-from duck_env.sim import DuckSim, SimulationDiverged
+from duck_env.sim import DuckSim
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
@@ -236,19 +236,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         data, ix = self.data, self.sim.index
         x_before = data.xpos[ix.hull_body, 0]
         data.ctrl[:] = action
-        energy = np.zeros(2)
-        diverged, completed = False, 0
-        try:
-            for _ in range(self.frame_skip):
-                self.sim.step()
-                completed += 1
-                energy += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
-                for callback in self.substep_callbacks:
-                    callback(self.sim)
-        except SimulationDiverged:
-            diverged = True
-            self.sim.last_hydro = None  # its forces are not finite: report none
-        power = energy / max(completed, 1)
+        _, power, diverged = self.sim.advance(self.frame_skip, self.substep_callbacks)
         if diverged:
             obs = self._last_obs.copy()
             x_velocity = 0.0

@@ -1,13 +1,17 @@
-"""Native vector env of ``DuckSwim-v0``: N vehicles, one vectorized hydrodynamics pass per substep.
+"""Native vector env of ``DuckSwim-v0``: N vehicles stepped together by one batched stepper.
 
 ``gymnasium.make_vec("duck_env/DuckSwim-v0", num_envs=N,
-vectorization_mode="vector_entry_point")`` returns it. With the same seeds and actions
-it reproduces N single ``DuckSwimEnv``s bit for bit (same physics code, same order of
-random draws); Gymnasium 1.x next-step autoreset; ``info`` in Gymnasium's vector form.
+vectorization_mode="vector_entry_point")`` returns it. A control step of all N vehicles
+is one call into the compiled kernel (:mod:`duck_env.kernel`; on the NumPy fallback, one
+vectorized hydrodynamics pass per substep), and observations, rewards and info are
+computed from contiguous arrays. With the same seeds and actions it reproduces N single
+``DuckSwimEnv``s on the same backend bit for bit (same physics code, same order of random
+draws); Gymnasium 1.x next-step autoreset; ``info`` in Gymnasium's vector form.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -18,8 +22,8 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
-from duck_env.diagnostics import fin_thrust, hull_axial_drag, stop_torques
-from duck_env.envs.duck_swim import check_action, check_env_arguments, noisy_start
+from duck_env.diagnostics import fin_thrust, hull_axial_drag
+from duck_env.envs.duck_swim import check_env_arguments, noisy_start
 from duck_env.observation import observation, observation_space, observation_structure
 
 
@@ -27,7 +31,10 @@ class DuckSwimVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~duck_env.envs.duck_swim.DuckSwimEnv` in one process.
 
     Arguments are those of ``DuckSwimEnv`` (``render_mode`` is not supported), plus
-    ``num_envs``. Actions are (num_envs, 2); observations (num_envs, 18 or 21).
+    ``num_envs``, ``num_threads`` (threads of the compiled kernel; default: the CPUs this
+    process may use, at most ``num_envs``) and ``backend`` (``"auto"``, ``"c"`` or
+    ``"numpy"``; default ``DUCK_ENV_BACKEND``). Actions are (num_envs, 2); observations
+    (num_envs, 18 or 21).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -43,6 +50,8 @@ class DuckSwimVectorEnv(VectorEnv):
         reset_noise_scale: float = 0.01,
         exclude_current_positions_from_observation: bool = True,
         render_mode: str | None = None,
+        num_threads: int | None = None,
+        backend: str | None = None,
         **_: Any,
     ):
         if render_mode is not None:
@@ -51,7 +60,9 @@ class DuckSwimVectorEnv(VectorEnv):
         config = DuckConfig() if config is None else config
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
                             forward_reward_weight, ctrl_cost_weight)
-        self.batch = BatchDuckSim(config, num_envs)
+        if num_threads is None:
+            num_threads = min(available_cpus(), int(num_envs)) if num_envs >= 1 else 1
+        self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads, backend=backend)
         self.config, self.num_envs = config, int(num_envs)
         self.frame_skip, self.episode_seconds = int(frame_skip), float(episode_seconds)
         self._forward_reward_weight = forward_reward_weight
@@ -98,7 +109,6 @@ class DuckSwimVectorEnv(VectorEnv):
                 self._rngs[i] = seeding.np_random(s)[0]
             self._reset_one(i)
         self._autoreset[:] = False
-        self.batch.last_ids = np.arange(0)  # no substep since these resets
         obs = self._observe()
         self._last_obs[:] = obs
         zeros = np.zeros(self.num_envs)
@@ -122,38 +132,27 @@ class DuckSwimVectorEnv(VectorEnv):
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        actions = np.stack([check_action(a) for a in actions])
-        batch, ix = self.batch, self.batch.index
+        actions = check_actions(actions, self.num_envs)
+        batch, ix, out = self.batch, self.batch.index, self.batch.outputs
         resetting = np.flatnonzero(self._autoreset)
         for i in resetting:
             self._reset_one(i)
         running = np.flatnonzero(~self._autoreset)
-        for i in running:
-            batch.datas[i].ctrl[:] = actions[i]
-        x_before = batch.stacked("xpos", running)[:, ix.hull_body, 0]
-        energy = np.zeros((self.num_envs, 2))
-        completed = np.zeros(self.num_envs)
-        for _ in range(self.frame_skip):
-            stepped = batch.step(running)
-            completed[stepped] += 1
-            for i in stepped:
-                data = batch.datas[i]
-                energy[i] += data.actuator_force[ix.actuators] * data.qvel[ix.shaft_dof]
-        power = energy / np.maximum(completed, 1)[:, None]
+        x_before = out.xpos[:, ix.hull_body, 0].copy()
+        batch.advance(running, self.frame_skip, actions)
+        power = out.power_sum / np.maximum(out.completed, 1)[:, None]
         obs = self._observe()
-        diverged = batch.diverged.copy()
+        diverged = out.diverged.astype(bool)
         obs[diverged] = self._last_obs[diverged]
-        x_after = batch.stacked("xpos", running)[:, ix.hull_body, 0]
         x_velocity = np.zeros(self.num_envs)
-        x_velocity[running] = np.where(diverged[running], 0.0, (x_after - x_before) / self.dt)
+        moved = (out.xpos[running, ix.hull_body, 0] - x_before[running]) / self.dt
+        x_velocity[running] = np.where(diverged[running], 0.0, moved)
         forward = self._forward_reward_weight * x_velocity
         ctrl_cost = self._ctrl_cost_weight * np.sum(np.square(actions), axis=1)
         ctrl_cost[resetting] = 0.0
         rewards = forward - ctrl_cost
-        time = batch.stacked("time")
         terminated = diverged & ~self._autoreset
-        truncated = (time >= self.episode_seconds - 0.5 * self.config.timestep) & ~terminated
+        truncated = (out.time >= self.episode_seconds - 0.5 * self.config.timestep) & ~terminated
         truncated[resetting] = False
         info = self._info(power, forward, ctrl_cost, x_velocity)
         self._last_obs[:] = obs
@@ -161,34 +160,31 @@ class DuckSwimVectorEnv(VectorEnv):
         return obs, rewards, terminated, truncated, info
 
     def _observe(self) -> np.ndarray:
-        batch = self.batch
-        return observation(batch.index, batch.stacked("qpos"), batch.stacked("qvel"),
-                           batch.stacked("xpos"), batch.stacked("xmat"), self._include_position)
+        out = self.batch.outputs
+        return observation(self.batch.index, out.qpos, out.qvel, out.xpos, out.xmat,
+                           self._include_position)
 
     def _info(self, power, forward, ctrl_cost, x_velocity) -> dict[str, Any]:
-        batch, ix, n = self.batch, self.batch.index, self.num_envs
-        qpos, xpos = batch.stacked("qpos"), batch.stacked("xpos")
+        batch, ix, n, out = self.batch, self.batch.index, self.num_envs, self.batch.outputs
         fin_force, hull_drag = np.zeros((n, 2)), np.zeros(n)
-        fresh = [i for i in batch.last_ids if not batch.diverged[i]]
-        if batch.last_hydro is not None and fresh:
-            rows = np.searchsorted(batch.last_ids, fresh)
-            state = _select(batch.last_hydro, rows)
-            fin_force[fresh] = fin_thrust(batch.tables, ix, batch.stacked("xmat", fresh),
-                                          batch.stacked("qacc", fresh), state)
+        fresh = np.flatnonzero(batch.hydro_fresh)
+        if len(fresh):
+            state = batch.hydro_state(fresh)
+            fin_force[fresh] = fin_thrust(batch.tables, ix, out.xmat[fresh], out.qacc[fresh],
+                                          state)
             hull_drag[fresh] = hull_axial_drag(batch.tables, ix, state)
-        bars, buffers = zip(*(stop_torques(batch.model, ix, d) for d in batch.datas), strict=True)
-        bar, buffer = np.array(bars), np.array(buffers)
+        bar, buffer = out.stop[:, 0:2].copy(), out.stop[:, 2:4].copy()
         info = {
-            "time": batch.stacked("time"),
-            "x_position": xpos[:, ix.hull_body, 0],
-            "y_position": xpos[:, ix.hull_body, 1],
+            "time": out.time.copy(),
+            "x_position": out.xpos[:, ix.hull_body, 0].copy(),
+            "y_position": out.xpos[:, ix.hull_body, 1].copy(),
             "x_velocity": np.asarray(x_velocity, dtype=np.float64),
             "reward_forward": np.asarray(forward, dtype=np.float64),
             "reward_ctrl": -np.asarray(ctrl_cost, dtype=np.float64),
-            "diverged": batch.diverged.copy(),
+            "diverged": out.diverged.astype(bool),
             "power": power,
-            "shaft_angle": qpos[:, ix.shaft_qpos],
-            "fin_angle": qpos[:, ix.fin_a_qpos],
+            "shaft_angle": out.qpos[:, ix.shaft_qpos],
+            "fin_angle": out.qpos[:, ix.fin_a_qpos],
             "fin_force": fin_force,
             "hull_drag": hull_drag,
             "stop_force": bar + buffer,
@@ -199,6 +195,24 @@ class DuckSwimVectorEnv(VectorEnv):
         return {**info, **{f"_{key}": mask for key in info}}
 
 
-def _select(state, rows: np.ndarray):
-    """Rows of a batched HydroState."""
-    return type(state)(**{name: getattr(state, name)[rows] for name in state.__dataclass_fields__})
+def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
+    """Actions as float64 (num_envs, 2) clipped to [-1, 1]; ``ValueError`` naming the
+    first sub-env whose action is NaN or inf, or if misshaped."""
+    actions = np.asarray(actions, dtype=np.float64)
+    if actions.size != 2 * num_envs:
+        raise ValueError(f"actions must have shape ({num_envs}, 2), got {actions.shape}")
+    actions = actions.reshape(num_envs, 2)
+    finite = np.isfinite(actions).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise ValueError(f"actions[{i}] must be finite (allowed range [-1, 1]), got "
+                         f"{actions[i]}")
+    return np.clip(actions, -1.0, 1.0)
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1

@@ -1,0 +1,356 @@
+/* Compiled substep loop of duck_env: mj_step1 -> water loads -> mj_factorM -> mj_step2.
+
+   The same physics as duck_env.sim.hydrodynamic_loads (the NumPy reference), written
+   out per simulation so that N vehicles step without returning to Python between
+   substeps, on a few POSIX threads. duck_env/kernel.py builds this file against the
+   installed MuJoCo's headers and loads it with ctypes; the layouts of the structs below
+   are mirrored there. Arrays are row-major float64; spatial vectors are [angular, linear]
+   as in MuJoCo. Units: SI throughout.
+
+   Each simulation is computed independently and in a fixed order, so results do not
+   depend on the batch size or the thread count. */
+
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <mujoco/mujoco.h>
+
+/* Static description of the hydrodynamic elements (duck_env.hydro.HydroTables). */
+typedef struct {
+  int nbody, npoint, nbuoy, nv;
+  const int* body_id;        /* (B,) MuJoCo body ids */
+  const int* root_id;        /* (B,) tree root of each body: cdof reference point */
+  const double* dof_mask;    /* (B, nv) 1 where the DoF moves the body */
+  const int* point_body;     /* (P,) row in body_id */
+  const double* point_pos;   /* (P, 3) body frame (m) */
+  const double* point_k;     /* (P, 3) ½ρC_D·A per body axis (kg/m) */
+  const double* point_lift;  /* (P,) ½ρ·a·A of the circulatory normal force (kg/m) */
+  const int* buoy_body;      /* (Q,) */
+  const double* buoy_pos;    /* (Q, 3) */
+  const double* buoy_force;  /* (Q,) ρgV (N) along world +z */
+  const double* added_mass;  /* (B, 6, 6) body frame, about the body origin */
+  const int* m_address;      /* (nv, nv) index in d->M of entry (r, c ≤ r), or -1 */
+  int npower;                /* shaft power: actuator_force[a] * qvel[dof] summed over substeps */
+  const int* power_actuator;
+  const int* power_dof;
+  int ntendon;
+  const int* tendon_slot;    /* (ntendon,) slot of a stop tendon in the stop output, or -1 */
+  int nslot;
+  double max_speed;          /* |qvel| at or above this (or NaN) means divergence */
+} duck_tables;
+
+/* Per-simulation outputs, each an array with one row per simulation of the batch. */
+typedef struct {
+  double* jacobian;        /* (N, B, nv, 6) body Jacobians of the last substep */
+  double* drag;            /* (N, B, 6) drag wrenches of the last substep */
+  double* buoyancy;        /* (N, B, 6) */
+  double* added_mass_bias; /* (N, B, 6) velocity-product part of the added-mass wrench */
+  double* power_sum;       /* (N, npower) Σ actuator_force·qvel over the completed substeps (W) */
+  int* completed;          /* (N,) substeps completed by the last call */
+  unsigned char* diverged; /* (N,) set when a substep left the state insane */
+  /* snapshot after the call, for observations and info */
+  double* time;            /* (N,) */
+  double* qpos;            /* (N, nq) */
+  double* qvel;            /* (N, nv) */
+  double* qacc;            /* (N, nv) */
+  double* xpos;            /* (N, nbody, 3) */
+  double* xmat;            /* (N, nbody, 9) */
+  double* stop;            /* (N, nslot) |constraint force| of the stop tendons (N·m) */
+} duck_outputs;
+
+/* v = Rᵀ a, i.e. world -> body axes with R = xmat (row-major, columns are body axes). */
+static void to_body(const double* R, const double* a, double* v) {
+  for (int i = 0; i < 3; i++) v[i] = R[i] * a[0] + R[3 + i] * a[1] + R[6 + i] * a[2];
+}
+
+static void cross(const double* a, const double* b, double* c) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* World motion vector [ω, v_ref] at ref -> body twist [Rᵀω, Rᵀ(v_ref + ω × arm)]. */
+static void motion_to_body(const double* R, const double* arm, const double* m, double* out) {
+  double w_arm[3], v[3];
+  cross(m, arm, w_arm);
+  for (int i = 0; i < 3; i++) v[i] = m[3 + i] + w_arm[i];
+  to_body(R, m, out);
+  to_body(R, v, out + 3);
+}
+
+/* out += a · (row-major 6×6 M applied to x) */
+static void mat6_vec(const double* M, const double* x, double* y) {
+  for (int i = 0; i < 6; i++) {
+    double s = 0.0;
+    for (int j = 0; j < 6; j++) s += M[6 * i + j] * x[j];
+    y[i] = s;
+  }
+}
+
+/* Add s·g gᵀ to the upper triangle of a 6×6 matrix D, for g = [p × e_k, e_k] (the row of
+   the point-velocity map G_p for body axis k): p × e_k has two non-zeros, at i1 and i2. */
+static void add_axis_damping(double* D, const double* p, int k, double s) {
+  static const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+  const int i1 = other[k][0], i2 = other[k][1];
+  double e[3] = {0, 0, 0}, c[3];
+  e[k] = 1.0;
+  cross(p, e, c);
+  const double c1 = s * c[i1], c2 = s * c[i2];
+  D[6 * i1 + i1] += c1 * c[i1];
+  D[6 * i1 + i2] += c1 * c[i2];
+  D[6 * i2 + i2] += c2 * c[i2];
+  D[6 * i1 + 3 + k] += c1;
+  D[6 * i2 + 3 + k] += c2;
+  D[6 * (3 + k) + 3 + k] += s;
+}
+
+/* Water loads of one simulation after mj_step1: writes qfrc_applied, adds the added mass
+   and h·D to d->M. jac (B,nv,6), drag/buoy/bias (B,6) receive the per-body state. */
+static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, double* jac,
+                        double* drag, double* buoy, double* bias) {
+  const int nv = t->nv, nb = t->nbody;
+  const double h = m->opt.timestep;
+  double twist[nb][6], inertia[nb][36], ya[nb][nv][6];
+  int chain[nb][nv], nchain[nb];
+
+  for (int b = 0; b < nb; b++) {
+    const double* R = d->xmat + 9 * t->body_id[b];
+    const double* origin = d->xpos + 3 * t->body_id[b];
+    const double* ref = d->subtree_com + 3 * t->root_id[b];
+    double arm[3] = {origin[0] - ref[0], origin[1] - ref[1], origin[2] - ref[2]};
+    double bias_world[6] = {0, 0, 0, 0, 0, 0}, xi[6] = {0, 0, 0, 0, 0, 0};
+    nchain[b] = 0;
+    for (int n = 0; n < nv; n++) {
+      double* Y = jac + (b * nv + n) * 6;
+      if (t->dof_mask[b * nv + n] == 0.0) {
+        memset(Y, 0, 6 * sizeof(double));
+        continue;
+      }
+      chain[b][nchain[b]++] = n;
+      double y[6];
+      motion_to_body(R, arm, d->cdof + 6 * n, y);
+      const double qv = d->qvel[n];
+      const double* cdof_dot = d->cdof_dot + 6 * n;
+      for (int k = 0; k < 6; k++) {
+        Y[k] = y[k];
+        xi[k] += qv * y[k];
+        bias_world[k] += cdof_dot[k] * qv;
+      }
+    }
+    memcpy(twist[b], xi, sizeof xi);
+    /* added-mass velocity-product wrench -(S α_bias + ξ ×* S ξ) */
+    const double* S = t->added_mass + 36 * b;
+    double accel[6], inertial[6], momentum[6], c1[3], c2[3], c3[3];
+    motion_to_body(R, arm, bias_world, accel);
+    mat6_vec(S, accel, inertial);
+    mat6_vec(S, twist[b], momentum);
+    cross(twist[b], momentum, c1);          /* ω × τ */
+    cross(twist[b] + 3, momentum + 3, c2);  /* v × f */
+    cross(twist[b], momentum + 3, c3);      /* ω × f */
+    for (int i = 0; i < 3; i++) {
+      bias[6 * b + i] = -(inertial[i] + c1[i] + c2[i]);
+      bias[6 * b + 3 + i] = -(inertial[3 + i] + c3[i]);
+    }
+    memset(drag + 6 * b, 0, 6 * sizeof(double));
+    memset(buoy + 6 * b, 0, 6 * sizeof(double));
+    memset(inertia[b], 0, sizeof inertia[b]);
+  }
+
+  /* Morison drag F_i = -k_i v_i |v_i| (+ circulatory normal force) at each point, and its
+     damping Σ slope_k g_k g_kᵀ (upper triangle here), integrated implicitly as h·D. */
+  for (int p = 0; p < t->npoint; p++) {
+    const int b = t->point_body[p];
+    const double* pos = t->point_pos + 3 * p;
+    const double* k = t->point_k + 3 * p;
+    double w_p[3], vel[3], speed[3], force[3], slope[3], torque[3];
+    cross(twist[b], pos, w_p);
+    for (int i = 0; i < 3; i++) {
+      vel[i] = twist[b][3 + i] + w_p[i];
+      speed[i] = fabs(vel[i]);
+      force[i] = -k[i] * vel[i] * speed[i];
+      slope[i] = 2.0 * k[i] * speed[i];
+    }
+    if (t->point_lift[p] != 0.0) {
+      const double circulation = t->point_lift[p] * speed[0];
+      force[1] -= circulation * vel[1];
+      slope[1] += circulation;
+    }
+    cross(pos, force, torque);
+    for (int i = 0; i < 3; i++) {
+      drag[6 * b + i] += torque[i];
+      drag[6 * b + 3 + i] += force[i];
+    }
+    for (int axis = 0; axis < 3; axis++)
+      if (slope[axis] != 0.0) add_axis_damping(inertia[b], pos, axis, h * slope[axis]);
+  }
+  /* A_b = S_b + h·D_b, symmetric */
+  for (int b = 0; b < nb; b++) {
+    const double* S = t->added_mass + 36 * b;
+    for (int i = 0; i < 6; i++)
+      for (int j = i; j < 6; j++) {
+        const double a = S[6 * i + j] + inertia[b][6 * i + j];
+        inertia[b][6 * i + j] = a;
+        inertia[b][6 * j + i] = a;
+      }
+  }
+
+  /* buoyancy ρgV along world +z, i.e. the third row of R in body axes */
+  for (int q = 0; q < t->nbuoy; q++) {
+    const int b = t->buoy_body[q];
+    const double* R = d->xmat + 9 * t->body_id[b];
+    const double f[3] = {t->buoy_force[q] * R[6], t->buoy_force[q] * R[7],
+                         t->buoy_force[q] * R[8]};
+    double torque[3];
+    cross(t->buoy_pos + 3 * q, f, torque);
+    for (int i = 0; i < 3; i++) {
+      buoy[6 * b + i] += torque[i];
+      buoy[6 * b + 3 + i] += f[i];
+    }
+  }
+
+  /* generalized force Σ_b Y_bᵀ w_b, and Y_b A_b for the inertia below */
+  for (int n = 0; n < nv; n++) d->qfrc_applied[n] = 0.0;
+  for (int b = 0; b < nb; b++) {
+    double w[6];
+    for (int k = 0; k < 6; k++) w[k] = drag[6 * b + k] + buoy[6 * b + k] + bias[6 * b + k];
+    for (int c = 0; c < nchain[b]; c++) {
+      const int n = chain[b][c];
+      const double* Y = jac + (b * nv + n) * 6;
+      double s = 0.0;
+      for (int k = 0; k < 6; k++) s += Y[k] * w[k];
+      d->qfrc_applied[n] += s;
+      for (int k = 0; k < 6; k++) {
+        double a = 0.0;
+        for (int j = 0; j < 6; j++) a += Y[j] * inertia[b][6 * j + k];
+        ya[b][n][k] = a;
+      }
+    }
+  }
+  /* inertia Σ_b Y_b A_b Y_bᵀ on M's sparse lower triangle: the DoFs moving a body are
+     ancestors of one another, so every pair of them is a stored entry */
+  for (int b = 0; b < nb; b++)
+    for (int i = 0; i < nchain[b]; i++) {
+      const int r = chain[b][i];
+      for (int j = 0; j <= i; j++) {
+        const int c = chain[b][j];
+        const double* Y = jac + (b * nv + c) * 6;
+        double s = 0.0;
+        for (int k = 0; k < 6; k++) s += ya[b][r][k] * Y[k];
+        d->M[t->m_address[r * nv + c]] += s;
+      }
+    }
+}
+
+static int state_is_sane(const mjModel* m, const mjData* d, double max_speed) {
+  for (int n = 0; n < m->nv; n++)
+    if (!(fabs(d->qvel[n]) < max_speed)) return 0;  /* NaN fails too */
+  return 1;
+}
+
+/* Copy the fields the envs read into row i of the outputs. */
+static void snapshot(const duck_tables* t, const mjModel* m, const mjData* d,
+                     const duck_outputs* out, int i) {
+  out->time[i] = d->time;
+  memcpy(out->qpos + (size_t)i * m->nq, d->qpos, m->nq * sizeof(double));
+  memcpy(out->qvel + (size_t)i * m->nv, d->qvel, m->nv * sizeof(double));
+  memcpy(out->qacc + (size_t)i * m->nv, d->qacc, m->nv * sizeof(double));
+  memcpy(out->xpos + (size_t)i * 3 * m->nbody, d->xpos, 3 * m->nbody * sizeof(double));
+  memcpy(out->xmat + (size_t)i * 9 * m->nbody, d->xmat, 9 * m->nbody * sizeof(double));
+  double* stop = out->stop + (size_t)i * t->nslot;
+  for (int s = 0; s < t->nslot; s++) stop[s] = 0.0;
+  for (int e = 0; e < d->nefc; e++) {
+    if (d->efc_type[e] != mjCNSTR_LIMIT_TENDON) continue;
+    const int slot = t->tendon_slot[d->efc_id[e]];
+    if (slot >= 0) stop[slot] += fabs(d->efc_force[e]);
+  }
+}
+
+static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i, int nsub,
+                        int hydrodynamics, const double* ctrl, const duck_outputs* out) {
+  const size_t per_body = (size_t)t->nbody * 6;
+  double* jac = out->jacobian + (size_t)i * t->nbody * t->nv * 6;
+  double* power_sum = out->power_sum + (size_t)i * t->npower;
+  out->completed[i] = 0;
+  for (int s = 0; s < t->npower; s++) power_sum[s] = 0.0;
+  if (ctrl) memcpy(d->ctrl, ctrl + (size_t)i * m->nu, m->nu * sizeof(double));
+  if (!out->diverged[i]) {
+    for (int step = 0; step < nsub; step++) {
+      mj_step1(m, d);
+      if (hydrodynamics) {
+        water_loads(t, m, d, jac, out->drag + i * per_body, out->buoyancy + i * per_body,
+                    out->added_mass_bias + i * per_body);
+        mj_factorM(m, d);
+      }
+      mj_step2(m, d);
+      if (!state_is_sane(m, d, t->max_speed)) {
+        out->diverged[i] = 1;
+        break;
+      }
+      out->completed[i]++;
+      for (int s = 0; s < t->npower; s++)
+        power_sum[s] += d->actuator_force[t->power_actuator[s]] * d->qvel[t->power_dof[s]];
+    }
+  }
+  snapshot(t, m, d, out, i);
+}
+
+typedef struct {
+  const duck_tables* tables;
+  const mjModel* model;
+  mjData* const* datas;
+  const int* ids;
+  int begin, end, nsub, hydrodynamics;
+  const double* ctrl;
+  const duck_outputs* out;
+} duck_chunk;
+
+static void* run_chunk(void* arg) {
+  const duck_chunk* c = (const duck_chunk*)arg;
+  for (int k = c->begin; k < c->end; k++) {
+    const int i = c->ids[k];
+    advance_one(c->tables, c->model, c->datas[i], i, c->nsub, c->hydrodynamics, c->ctrl,
+                c->out);
+  }
+  return NULL;
+}
+
+/* Advance simulations ids[0..nids) by nsub substeps on up to nthread threads (the
+   caller's included) and snapshot them. nsub = 0 only snapshots. datas[i] is the MjData
+   of simulation i; outputs are written at row i; ctrl (N, nu), if not NULL, is copied to
+   each simulation's d->ctrl first. A diverged simulation is not stepped. Returns 0, or -1
+   if a thread could not be started (its simulations then run on the caller's thread). */
+int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, const int* ids,
+                 int nids, int nsub, int nthread, int hydrodynamics, const double* ctrl,
+                 const duck_outputs* out) {
+  if (nthread < 1) nthread = 1;
+  if (nthread > nids) nthread = nids;
+  if (nthread <= 1) {
+    duck_chunk c = {t, m, datas, ids, 0, nids, nsub, hydrodynamics, ctrl, out};
+    run_chunk(&c);
+    return 0;
+  }
+  duck_chunk chunks[nthread];
+  pthread_t threads[nthread];
+  int started[nthread], status = 0;
+  for (int w = 0; w < nthread; w++) {
+    chunks[w] = (duck_chunk){t, m, datas, ids, (int)((long)nids * w / nthread),
+                             (int)((long)nids * (w + 1) / nthread), nsub, hydrodynamics, ctrl,
+                             out};
+    started[w] = 0;
+  }
+  for (int w = 1; w < nthread; w++) {
+    started[w] = pthread_create(&threads[w], NULL, run_chunk, &chunks[w]) == 0;
+    if (!started[w]) status = -1;
+  }
+  run_chunk(&chunks[0]);
+  for (int w = 1; w < nthread; w++) {
+    if (started[w]) pthread_join(threads[w], NULL);
+    else run_chunk(&chunks[w]);
+  }
+  return status;
+}
+
+/* MuJoCo version the kernel was compiled against (mj_version() at build time). */
+int duck_mujoco_version(void) { return mjVERSION_HEADER; }

@@ -1,0 +1,198 @@
+"""The compiled substep loop (``duck_env/csrc/duck_kernel.c``), built on first use.
+
+Python calls per simulation per substep bound the NumPy path's speed: the implicit added
+mass must enter ``data.M`` between ``mj_step1`` and ``mj_step2``. The C kernel runs that
+sequence and the water loads of :func:`duck_env.sim.hydrodynamic_loads` for N vehicles
+and several substeps in one call, on POSIX threads. It is compiled with the system C
+compiler against the installed MuJoCo's own headers and library, cached per source,
+MuJoCo version and platform, and loaded with ``ctypes``.
+
+Backend choice, environment variable ``DUCK_ENV_BACKEND``:
+
+* ``auto`` (default): the compiled kernel if it builds, else NumPy with a warning;
+* ``c``: the compiled kernel, or an error saying why it cannot be built;
+* ``numpy``: the pure-Python reference path (no compiler needed).
+
+``DUCK_ENV_CACHE`` overrides the cache folder (default ``$XDG_CACHE_HOME/duck_env`` or
+``~/.cache/duck_env``), ``CC`` the compiler and ``DUCK_ENV_CFLAGS`` its optimization flags
+(default ``-O3``; e.g. ``-O3 -march=native`` for a kernel tuned to this CPU).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import warnings
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
+BACKENDS = ("auto", "c", "numpy")
+
+_int_p = ctypes.POINTER(ctypes.c_int)
+_double_p = ctypes.POINTER(ctypes.c_double)
+
+
+class KernelUnavailable(RuntimeError):
+    """The compiled kernel cannot be built or loaded on this machine."""
+
+
+class _Tables(ctypes.Structure):
+    """Mirror of ``duck_tables`` in duck_kernel.c."""
+
+    _fields_ = [
+        ("nbody", ctypes.c_int), ("npoint", ctypes.c_int), ("nbuoy", ctypes.c_int),
+        ("nv", ctypes.c_int),
+        ("body_id", _int_p), ("root_id", _int_p), ("dof_mask", _double_p),
+        ("point_body", _int_p), ("point_pos", _double_p), ("point_k", _double_p),
+        ("point_lift", _double_p),
+        ("buoy_body", _int_p), ("buoy_pos", _double_p), ("buoy_force", _double_p),
+        ("added_mass", _double_p), ("m_address", _int_p),
+        ("npower", ctypes.c_int), ("power_actuator", _int_p), ("power_dof", _int_p),
+        ("ntendon", ctypes.c_int), ("tendon_slot", _int_p), ("nslot", ctypes.c_int),
+        ("max_speed", ctypes.c_double),
+    ]
+
+
+class _Outputs(ctypes.Structure):
+    """Mirror of ``duck_outputs`` in duck_kernel.c."""
+
+    _fields_ = [
+        ("jacobian", _double_p), ("drag", _double_p), ("buoyancy", _double_p),
+        ("added_mass_bias", _double_p), ("power_sum", _double_p), ("completed", _int_p),
+        ("diverged", ctypes.POINTER(ctypes.c_ubyte)),
+        ("time", _double_p), ("qpos", _double_p), ("qvel", _double_p), ("qacc", _double_p),
+        ("xpos", _double_p), ("xmat", _double_p), ("stop", _double_p),
+    ]
+
+
+def backend_setting() -> str:
+    """The requested backend, from ``DUCK_ENV_BACKEND`` (default ``auto``)."""
+    value = os.environ.get("DUCK_ENV_BACKEND", "auto").strip().lower() or "auto"
+    if value not in BACKENDS:
+        raise ValueError(f"DUCK_ENV_BACKEND must be one of {BACKENDS}, got {value!r}")
+    return value
+
+
+def resolve_backend(backend: str | None = None) -> str:
+    """``"c"`` or ``"numpy"``: the backend a simulation built now will use.
+
+    ``backend`` overrides the environment variable; ``auto`` falls back to NumPy with a
+    warning when the kernel cannot be built.
+    """
+    backend = backend_setting() if backend is None else backend
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "numpy":
+        return "numpy"
+    try:
+        load_library()
+    except KernelUnavailable as error:
+        if backend == "c":
+            raise
+        _warn_fallback(str(error))
+        return "numpy"
+    return "c"
+
+
+@functools.cache
+def _warn_fallback(reason: str) -> None:
+    warnings.warn(f"duck_env: compiled kernel unavailable, using the NumPy path (about 5x "
+                  f"slower): {reason}", RuntimeWarning, stacklevel=3)
+
+
+def _mujoco_library() -> Path:
+    folder = Path(mujoco.__file__).parent
+    candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib"))
+    if not candidates:
+        raise KernelUnavailable(f"no libmujoco shared library in {folder}")
+    return candidates[0]
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled kernels."""
+    if "DUCK_ENV_CACHE" in os.environ:
+        return Path(os.environ["DUCK_ENV_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "duck_env"
+
+
+def _compiler() -> list[str]:
+    return shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")
+
+
+def _optimization_flags() -> list[str]:
+    return shlex.split(os.environ.get("DUCK_ENV_CFLAGS", "-O3"))
+
+
+def _build(target: Path) -> None:
+    """Compile the kernel into ``target`` (atomically: concurrent builders do not clash)."""
+    if sys.platform == "win32":
+        raise KernelUnavailable("building the kernel is not supported on Windows")
+    library = _mujoco_library()
+    include = library.parent / "include"
+    if not (include / "mujoco" / "mujoco.h").exists():
+        raise KernelUnavailable(f"MuJoCo headers not found in {include}")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        scratch = Path(tmp) / target.name
+        command = [
+            *_compiler(), *_optimization_flags(), "-std=gnu11", "-fPIC", "-shared", f"-I{include}",
+            str(SOURCE), "-o", str(scratch), str(library), f"-Wl,-rpath,{library.parent}",
+            "-lpthread", "-lm",
+        ]
+        try:
+            result = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        except (OSError, subprocess.TimeoutExpired) as error:
+            raise KernelUnavailable(f"C compiler {command[0]!r} failed to run: {error}") from None
+        if result.returncode != 0:
+            raise KernelUnavailable(
+                f"{shlex.join(command)} failed:\n{result.stderr.strip()[-2000:]}")
+        os.replace(scratch, target)
+
+
+@functools.cache
+def load_library() -> ctypes.CDLL:
+    """Build (once per source and MuJoCo version) and load the kernel.
+
+    Raises:
+        KernelUnavailable: no working C compiler, headers, or a version mismatch.
+    """
+    key = hashlib.sha256(SOURCE.read_bytes())
+    key.update(f"{mujoco.__version__}|{platform.machine()}|{sys.platform}|".encode())
+    key.update(shlex.join(_compiler() + _optimization_flags()).encode())
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    target = cache_dir() / f"duck_kernel-{key.hexdigest()[:16]}{suffix}"
+    if not target.exists():
+        _build(target)
+    try:
+        lib = ctypes.CDLL(str(target))
+    except OSError as error:
+        raise KernelUnavailable(f"cannot load {target}: {error}") from None
+    if lib.duck_mujoco_version() != mujoco.mj_version():
+        raise KernelUnavailable(
+            f"kernel built for MuJoCo {lib.duck_mujoco_version()}, running "
+            f"{mujoco.mj_version()}; delete {target}")
+    lib.duck_advance.restype = ctypes.c_int
+    lib.duck_advance.argtypes = [
+        ctypes.POINTER(_Tables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), _int_p,
+        ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int, _double_p,
+        ctypes.POINTER(_Outputs),
+    ]
+    return lib
+
+
+def pointer(array: np.ndarray, kind=_double_p):
+    """ctypes pointer to a C-contiguous array (the array must outlive its use)."""
+    assert array.flags.c_contiguous
+    return array.ctypes.data_as(kind)

@@ -1,0 +1,269 @@
+"""Substep loops over the ``MjData`` of one model: the compiled kernel or the NumPy path.
+
+Per simulation and substep both run ``mj_step1`` → water loads → ``mj_factorM`` →
+``mj_step2`` → divergence check, and leave the same per-simulation records in a
+:class:`StepOutputs`: the hydrodynamic state of the last substep, the summed shaft power
+and substep count of the call, the divergence flag, and a snapshot of the fields the envs
+read (so a batch of envs reads contiguous arrays instead of N ``MjData``).
+
+* :class:`NumpyStepper` runs :func:`duck_env.hydro.hydrodynamic_loads`, the reference
+  physics, once per substep for all active simulations;
+* :class:`CompiledStepper` runs the same arithmetic in C (``duck_env/csrc``), whole
+  calls of several substeps and N simulations at a time, on ``num_threads`` threads.
+
+They agree to rounding (tested); each is deterministic and independent of batch size and
+thread count, so N simulations reproduce N single ones bit for bit on either.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass, fields
+
+import mujoco
+import numpy as np
+
+from duck_env import kernel
+from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
+from duck_env.model import ModelIndex
+
+# A generalized velocity this large (m/s or rad/s) means the integration has blown up.
+DIVERGENCE_SPEED = 1e3
+
+
+def velocities_sane(qvel: np.ndarray) -> bool:
+    """True while every generalized speed is finite and below ``DIVERGENCE_SPEED``."""
+    # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
+    return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
+
+
+def stop_slots(model: mujoco.MjModel, index: ModelIndex) -> np.ndarray:
+    """Slot of each tendon in ``StepOutputs.stop``: bar left, bar right, buffer left,
+    buffer right; -1 for any other tendon."""
+    slot = np.full(model.ntendon, -1, dtype=np.int32)
+    slot[np.concatenate([index.bar_tendons, index.buffer_tendons])] = np.arange(4)
+    return slot
+
+
+def stop_torques(model: mujoco.MjModel, index: ModelIndex, data: mujoco.MjData) -> np.ndarray:
+    """|Constraint force| (N·m) of each stop tendon, in :func:`stop_slots` order (4,).
+
+    Each is the force of a limit on the tendon (θa + θb)/2, i.e. the torque about the
+    pair's mean angle; half of it acts on each fin hinge.
+    """
+    n = data.nefc
+    is_limit = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
+    slot = stop_slots(model, index)[data.efc_id[:n][is_limit]]
+    force = np.abs(data.efc_force[:n][is_limit])
+    return np.bincount(slot[slot >= 0], weights=force[slot >= 0], minlength=4).astype(float)
+
+
+@dataclass
+class StepOutputs:
+    """Per-simulation records of the last call, one row per simulation (units SI)."""
+
+    jacobian: np.ndarray  # (N, B, nv, 6) body Jacobians of the last substep
+    drag: np.ndarray  # (N, B, 6) drag wrenches (body axes, about the body origin)
+    buoyancy: np.ndarray  # (N, B, 6)
+    added_mass_bias: np.ndarray  # (N, B, 6) velocity-product part of the added-mass wrench
+    power_sum: np.ndarray  # (N, 2) Σ shaft torque × speed over the call's completed substeps (W)
+    completed: np.ndarray  # (N,) int32 substeps completed by the last call
+    diverged: np.ndarray  # (N,) uint8, set by a substep that left the state insane
+    time: np.ndarray  # (N,) s
+    qpos: np.ndarray  # (N, nq)
+    qvel: np.ndarray  # (N, nv)
+    qacc: np.ndarray  # (N, nv)
+    xpos: np.ndarray  # (N, nbody, 3)
+    xmat: np.ndarray  # (N, nbody, 9)
+    stop: np.ndarray  # (N, 4) stop torques, :func:`stop_slots` order (N·m)
+
+    @classmethod
+    def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:
+        n, nb = num_sims, tables.num_bodies
+        shapes = {
+            "jacobian": (nb, model.nv, 6), "drag": (nb, 6), "buoyancy": (nb, 6),
+            "added_mass_bias": (nb, 6), "power_sum": (2,), "completed": (), "diverged": (),
+            "time": (), "qpos": (model.nq,), "qvel": (model.nv,), "qacc": (model.nv,),
+            "xpos": (model.nbody, 3), "xmat": (model.nbody, 9), "stop": (4,),
+        }
+        dtypes = {"completed": np.int32, "diverged": np.uint8}
+        return cls(**{name: np.zeros((n,) + shape, dtype=dtypes.get(name, np.float64))
+                      for name, shape in shapes.items()})
+
+    def hydro_state(self, rows: np.ndarray | int) -> HydroState:
+        """Copy of the hydrodynamic state of ``rows`` (an int gives unbatched arrays)."""
+        return HydroState(jacobians=self.jacobian[rows].copy(), drag=self.drag[rows].copy(),
+                          buoyancy=self.buoyancy[rows].copy(),
+                          added_mass_bias=self.added_mass_bias[rows].copy())
+
+
+class Stepper:
+    """Advances simulations ``datas`` (``MjData`` of ``model``) and records ``outputs``.
+
+    Args: ``model``, its ``index`` and hydro ``tables``, the ``datas`` (row i of the
+    outputs is ``datas[i]``) and ``num_threads`` (used by the compiled kernel).
+    """
+
+    backend = ""
+
+    def __init__(self, model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
+                 datas: list[mujoco.MjData], num_threads: int = 1):
+        self.model, self.index, self.tables, self.datas = model, index, tables, datas
+        self.num_threads = int(num_threads)
+        self.outputs = StepOutputs.allocate(model, tables, len(datas))
+
+    def advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None = None,
+                hydrodynamics: bool = True) -> None:
+        """Step simulations ``ids`` (``None``: all) by ``nsub`` substeps, skipping diverged
+        ones, and snapshot them; ``ctrl`` (N, nu), if given, sets their controls first."""
+        raise NotImplementedError
+
+
+class NumpyStepper(Stepper):
+    """The reference path: one vectorized :func:`hydrodynamic_loads` per substep."""
+
+    backend = "numpy"
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        model, tables = self.model, self.tables
+        nv = model.nv
+        # Flat dense index of each stored entry of MuJoCo's CSR inertia matrix data.M.
+        self._m_index = np.repeat(np.arange(nv), model.M_rownnz) * nv + model.M_colind
+        self._bodies, self._roots = _as_slice(tables.body_ids), _as_slice(tables.root_ids)
+
+    def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
+        model, out = self.model, self.outputs
+        ids = np.arange(len(self.datas)) if ids is None else np.asarray(ids, dtype=np.intp)
+        for i in ids:
+            if ctrl is not None:
+                self.datas[i].ctrl[:] = ctrl[i]
+        out.completed[ids] = 0
+        out.power_sum[ids] = 0.0
+        active = ids[out.diverged[ids] == 0]
+        for _ in range(nsub):
+            if len(active) == 0:
+                break
+            datas = [self.datas[i] for i in active]
+            for data in datas:
+                mujoco.mj_step1(model, data)
+            if hydrodynamics:
+                self._apply_loads(active, datas)
+            for i, data in zip(active, datas, strict=True):
+                mujoco.mj_step2(model, data)
+                if not velocities_sane(data.qvel):
+                    out.diverged[i] = 1
+                    continue
+                out.completed[i] += 1
+                out.power_sum[i] += data.actuator_force[self.index.actuators] * data.qvel[
+                    self.index.shaft_dof]
+            active = active[out.diverged[active] == 0]
+        for i in ids:
+            self._snapshot(i)
+
+    def _apply_loads(self, active: np.ndarray, datas: list[mujoco.MjData]) -> None:
+        model, out, bodies, roots = self.model, self.outputs, self._bodies, self._roots
+        qfrc, inertia, state = hydrodynamic_loads(
+            self.tables, model.opt.timestep,
+            np.stack([d.xpos[bodies] for d in datas]),
+            np.stack([d.xmat[bodies] for d in datas]).reshape(len(datas), -1, 3, 3),
+            np.stack([d.subtree_com[roots] for d in datas]),
+            np.stack([d.cdof for d in datas]), np.stack([d.cdof_dot for d in datas]),
+            np.stack([d.qvel for d in datas]),
+        )
+        out.jacobian[active], out.drag[active] = state.jacobians, state.drag
+        out.buoyancy[active], out.added_mass_bias[active] = state.buoyancy, state.added_mass_bias
+        m_add = inertia.reshape(len(datas), -1)[:, self._m_index]
+        for k, data in enumerate(datas):
+            data.qfrc_applied[:] = qfrc[k]
+            data.M[:] += m_add[k]
+            mujoco.mj_factorM(model, data)
+
+    def _snapshot(self, i: int) -> None:
+        out, data = self.outputs, self.datas[i]
+        out.time[i] = data.time
+        out.qpos[i], out.qvel[i], out.qacc[i] = data.qpos, data.qvel, data.qacc
+        out.xpos[i], out.xmat[i] = data.xpos, data.xmat
+        out.stop[i] = stop_torques(self.model, self.index, data)
+
+
+class CompiledStepper(Stepper):
+    """The C kernel of :mod:`duck_env.kernel`; same records, one call per ``advance``."""
+
+    backend = "c"
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._lib = kernel.load_library()
+        model, tables, index, out = self.model, self.tables, self.index, self.outputs
+        self._keep = arrays = {
+            "body_id": tables.body_ids, "root_id": tables.root_ids,
+            "point_body": tables.point_body, "buoy_body": tables.buoy_body,
+            "power_actuator": index.actuators, "power_dof": index.shaft_dof,
+            "tendon_slot": stop_slots(model, index), "m_address": _m_address(model),
+        }
+        for name, value in arrays.items():
+            arrays[name] = np.ascontiguousarray(value, dtype=np.int32)
+        for name, value in (("dof_mask", tables.dof_mask), ("point_pos", tables.point_pos),
+                            ("point_k", tables.point_k), ("point_lift", tables.point_lift),
+                            ("buoy_pos", tables.buoy_pos), ("buoy_force", tables.buoy_force),
+                            ("added_mass", tables.added_mass)):
+            arrays[name] = np.ascontiguousarray(value, dtype=np.float64)
+        int_p = ctypes.POINTER(ctypes.c_int)
+        self._tables = kernel._Tables(
+            nbody=tables.num_bodies, npoint=len(tables.point_body), nbuoy=len(tables.buoy_body),
+            nv=model.nv, npower=2, ntendon=model.ntendon, nslot=4, max_speed=DIVERGENCE_SPEED,
+            **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
+               for name, a in arrays.items()},
+        )
+        self._outputs = kernel._Outputs(**{
+            f.name: kernel.pointer(getattr(out, f.name), {
+                "completed": int_p, "diverged": ctypes.POINTER(ctypes.c_ubyte),
+            }.get(f.name, kernel._double_p))
+            for f in fields(out)
+        })
+        self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
+        self._all = np.arange(len(self.datas), dtype=np.int32)
+        self._model = ctypes.c_void_p(model._address)
+
+    def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
+        ids = self._all if ids is None else np.ascontiguousarray(ids, dtype=np.int32)
+        ctrl_p = None
+        if ctrl is not None:
+            ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
+            if ctrl.shape != (len(self.datas), self.model.nu):
+                raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
+                                 f"got {ctrl.shape}")
+            ctrl_p = kernel.pointer(ctrl)
+        self._lib.duck_advance(
+            ctypes.byref(self._tables), self._model, self._datas,
+            kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
+            self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
+        )
+
+
+def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
+                 datas: list[mujoco.MjData], num_threads: int = 1,
+                 backend: str | None = None) -> Stepper:
+    """The stepper of ``backend`` (``auto``/``c``/``numpy``; default ``DUCK_ENV_BACKEND``)."""
+    kind = CompiledStepper if kernel.resolve_backend(backend) == "c" else NumpyStepper
+    return kind(model, index, tables, datas, num_threads)
+
+
+def _m_address(model: mujoco.MjModel) -> np.ndarray:
+    """(nv, nv) index into ``data.M`` (MuJoCo's CSR lower triangle) of each entry, or -1."""
+    address = np.full((model.nv, model.nv), -1, dtype=np.int32)
+    for row in range(model.nv):
+        start = model.M_rowadr[row]
+        for entry in range(start, start + model.M_rownnz[row]):
+            address[row, model.M_colind[entry]] = entry
+    return address
+
+
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    if len(ids) and (ids == ids[0]).all():
+        return slice(int(ids[0]), int(ids[0]) + 1)  # broadcasts against the bodies
+    return ids
