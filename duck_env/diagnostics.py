@@ -1,16 +1,21 @@
 """Forces people want to look at, read off the last substep (never fed back into physics).
 
-The array functions accept a leading batch axis, for the native vector env; the
-``DuckSim`` wrappers serve the single env, scripts and tests.
+The array functions are the NumPy reference (the compiled kernel computes the same in C,
+see :mod:`duck_env.stepping`) and accept a leading batch axis; the ``DuckSim`` wrappers
+read the stepper's records of the last substep, for the single env, scripts and tests.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from duck_env.hydro import HydroState, HydroTables
 from duck_env.model import ModelIndex
-from duck_env.sim import DuckSim
+
+if TYPE_CHECKING:
+    from duck_env.sim import DuckSim
 
 
 def _rows(tables: HydroTables, bodies: np.ndarray) -> np.ndarray:
@@ -44,16 +49,12 @@ def hull_axial_drag(tables: HydroTables, index: ModelIndex, state: HydroState) -
 
 def fin_forces(sim: DuckSim) -> np.ndarray:
     """:func:`fin_thrust` of a ``DuckSim``'s last substep (zeros before the first)."""
-    if sim.last_hydro is None:
-        return np.zeros(2)
-    return fin_thrust(sim.tables, sim.index, sim.data.xmat, sim.data.qacc, sim.last_hydro)
+    return sim.stepper.outputs.fin_force[0].copy()
 
 
 def hull_drag(sim: DuckSim) -> float:
     """:func:`hull_axial_drag` of a ``DuckSim``'s last substep (0 before the first)."""
-    if sim.last_hydro is None:
-        return 0.0
-    return float(hull_axial_drag(sim.tables, sim.index, sim.last_hydro))
+    return float(sim.stepper.outputs.hull_drag[0])
 
 
 def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:

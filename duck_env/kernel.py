@@ -60,6 +60,8 @@ class _Tables(ctypes.Structure):
         ("added_mass", _double_p), ("m_address", _int_p),
         ("npower", ctypes.c_int), ("power_actuator", _int_p), ("power_dof", _int_p),
         ("ntendon", ctypes.c_int), ("tendon_slot", _int_p), ("nslot", ctypes.c_int),
+        ("nthrust", ctypes.c_int), ("thrust_row", _int_p), ("thrust_side", _int_p),
+        ("hull_row", ctypes.c_int), ("hull_body", ctypes.c_int),
         ("max_speed", ctypes.c_double),
     ]
 
@@ -73,6 +75,7 @@ class _Outputs(ctypes.Structure):
         ("diverged", ctypes.POINTER(ctypes.c_ubyte)),
         ("time", _double_p), ("qpos", _double_p), ("qvel", _double_p), ("qacc", _double_p),
         ("xpos", _double_p), ("xmat", _double_p), ("stop", _double_p),
+        ("fin_force", _double_p), ("hull_drag", _double_p),
     ]
 
 

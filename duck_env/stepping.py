@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from duck_env import kernel
+from duck_env.diagnostics import fin_thrust, hull_axial_drag
 from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
 from duck_env.model import ModelIndex
 
@@ -76,6 +77,8 @@ class StepOutputs:
     xpos: np.ndarray  # (N, nbody, 3)
     xmat: np.ndarray  # (N, nbody, 9)
     stop: np.ndarray  # (N, 4) stop torques, :func:`stop_slots` order (N·m)
+    fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
+    hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
 
     @classmethod
     def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:
@@ -85,6 +88,7 @@ class StepOutputs:
             "added_mass_bias": (nb, 6), "power_sum": (2,), "completed": (), "diverged": (),
             "time": (), "qpos": (model.nq,), "qvel": (model.nv,), "qacc": (model.nv,),
             "xpos": (model.nbody, 3), "xmat": (model.nbody, 9), "stop": (4,),
+            "fin_force": (2,), "hull_drag": (),
         }
         dtypes = {"completed": np.int32, "diverged": np.uint8}
         return cls(**{name: np.zeros((n,) + shape, dtype=dtypes.get(name, np.float64))
@@ -159,7 +163,7 @@ class NumpyStepper(Stepper):
                     self.index.shaft_dof]
             active = active[out.diverged[active] == 0]
         for i in ids:
-            self._snapshot(i)
+            self._snapshot(i, hydrodynamics and out.completed[i] > 0 and not out.diverged[i])
 
     def _apply_loads(self, active: np.ndarray, datas: list[mujoco.MjData]) -> None:
         model, out, bodies, roots = self.model, self.outputs, self._bodies, self._roots
@@ -179,12 +183,17 @@ class NumpyStepper(Stepper):
             data.M[:] += m_add[k]
             mujoco.mj_factorM(model, data)
 
-    def _snapshot(self, i: int) -> None:
+    def _snapshot(self, i: int, fresh: bool) -> None:
         out, data = self.outputs, self.datas[i]
         out.time[i] = data.time
         out.qpos[i], out.qvel[i], out.qacc[i] = data.qpos, data.qvel, data.qacc
         out.xpos[i], out.xmat[i] = data.xpos, data.xmat
         out.stop[i] = stop_torques(self.model, self.index, data)
+        out.fin_force[i], out.hull_drag[i] = 0.0, 0.0
+        if fresh:
+            state = out.hydro_state(i)
+            out.fin_force[i] = fin_thrust(self.tables, self.index, data.xmat, data.qacc, state)
+            out.hull_drag[i] = hull_axial_drag(self.tables, self.index, state)
 
 
 class CompiledStepper(Stepper):
@@ -201,6 +210,9 @@ class CompiledStepper(Stepper):
             "point_body": tables.point_body, "buoy_body": tables.buoy_body,
             "power_actuator": index.actuators, "power_dof": index.shaft_dof,
             "tendon_slot": stop_slots(model, index), "m_address": _m_address(model),
+            "thrust_row": np.searchsorted(tables.body_ids, np.concatenate(
+                [index.fin_a_bodies, index.fin_b_bodies])),
+            "thrust_side": np.array([0, 1, 0, 1]),
         }
         for name, value in arrays.items():
             arrays[name] = np.ascontiguousarray(value, dtype=np.int32)
@@ -212,7 +224,9 @@ class CompiledStepper(Stepper):
         int_p = ctypes.POINTER(ctypes.c_int)
         self._tables = kernel._Tables(
             nbody=tables.num_bodies, npoint=len(tables.point_body), nbuoy=len(tables.buoy_body),
-            nv=model.nv, npower=2, ntendon=model.ntendon, nslot=4, max_speed=DIVERGENCE_SPEED,
+            nv=model.nv, npower=2, ntendon=model.ntendon, nslot=4, nthrust=4,
+            hull_row=int(np.searchsorted(tables.body_ids, index.hull_body)),
+            hull_body=int(index.hull_body), max_speed=DIVERGENCE_SPEED,
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
                for name, a in arrays.items()},
         )

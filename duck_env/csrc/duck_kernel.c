@@ -38,6 +38,10 @@ typedef struct {
   int ntendon;
   const int* tendon_slot;    /* (ntendon,) slot of a stop tendon in the stop output, or -1 */
   int nslot;
+  int nthrust;               /* fin bodies whose thrust is reported, */
+  const int* thrust_row;     /* (nthrust,) their rows in body_id */
+  const int* thrust_side;    /* (nthrust,) and the mechanism (0 left, 1 right) each is on */
+  int hull_row, hull_body;   /* the hull's row in body_id and MuJoCo id */
   double max_speed;          /* |qvel| at or above this (or NaN) means divergence */
 } duck_tables;
 
@@ -58,6 +62,9 @@ typedef struct {
   double* xpos;            /* (N, nbody, 3) */
   double* xmat;            /* (N, nbody, 9) */
   double* stop;            /* (N, nslot) |constraint force| of the stop tendons (N·m) */
+  double* fin_force;       /* (N, 2) drag + added-mass force on each fin pair along the hull
+                              axis in the last substep (N); 0 if the call completed none */
+  double* hull_drag;       /* (N,) drag on the hull along its axis in the last substep (N) */
 } duck_outputs;
 
 /* v = Rᵀ a, i.e. world -> body axes with R = xmat (row-major, columns are body axes). */
@@ -249,9 +256,40 @@ static int state_is_sane(const mjModel* m, const mjData* d, double max_speed) {
   return 1;
 }
 
+/* Thrust of each fin pair and the hull's axial drag, as duck_env.diagnostics.fin_thrust
+   and hull_axial_drag compute them: the fin's drag plus its added-mass reaction
+   bias - S·Y·q̈ (with this substep's q̈), in world axes, along the hull's x axis. */
+static void read_forces(const duck_tables* t, const mjData* d, const double* jac,
+                        const double* drag, const double* bias, double* fin_force,
+                        double* hull_drag) {
+  const int nv = t->nv;
+  const double* hull_R = d->xmat + 9 * t->hull_body;
+  const double hull_x[3] = {hull_R[0], hull_R[3], hull_R[6]};
+  fin_force[0] = fin_force[1] = 0.0;
+  for (int f = 0; f < t->nthrust; f++) {
+    const int b = t->thrust_row[f];
+    double accel[6] = {0, 0, 0, 0, 0, 0}, wrench[6], reaction[6];
+    for (int n = 0; n < nv; n++) {
+      const double* Y = jac + (b * nv + n) * 6;
+      for (int k = 0; k < 6; k++) accel[k] += d->qacc[n] * Y[k];
+    }
+    mat6_vec(t->added_mass + 36 * b, accel, reaction);
+    for (int k = 0; k < 6; k++) wrench[k] = drag[6 * b + k] + (bias[6 * b + k] - reaction[k]);
+    const double* R = d->xmat + 9 * t->body_id[b];
+    double thrust = 0.0;
+    for (int i = 0; i < 3; i++) {
+      const double world = R[3 * i] * wrench[3] + R[3 * i + 1] * wrench[4] +
+                           R[3 * i + 2] * wrench[5];
+      thrust += world * hull_x[i];
+    }
+    fin_force[t->thrust_side[f]] += thrust;
+  }
+  *hull_drag = drag[6 * t->hull_row + 3];
+}
+
 /* Copy the fields the envs read into row i of the outputs. */
 static void snapshot(const duck_tables* t, const mjModel* m, const mjData* d,
-                     const duck_outputs* out, int i) {
+                     const duck_outputs* out, int i, int fresh) {
   out->time[i] = d->time;
   memcpy(out->qpos + (size_t)i * m->nq, d->qpos, m->nq * sizeof(double));
   memcpy(out->qvel + (size_t)i * m->nv, d->qvel, m->nv * sizeof(double));
@@ -264,6 +302,15 @@ static void snapshot(const duck_tables* t, const mjModel* m, const mjData* d,
     if (d->efc_type[e] != mjCNSTR_LIMIT_TENDON) continue;
     const int slot = t->tendon_slot[d->efc_id[e]];
     if (slot >= 0) stop[slot] += fabs(d->efc_force[e]);
+  }
+  const size_t per_body = (size_t)t->nbody * 6;
+  if (fresh) {
+    read_forces(t, d, out->jacobian + (size_t)i * t->nbody * t->nv * 6,
+                out->drag + i * per_body, out->added_mass_bias + i * per_body,
+                out->fin_force + 2 * (size_t)i, out->hull_drag + i);
+  } else {
+    out->fin_force[2 * (size_t)i] = out->fin_force[2 * (size_t)i + 1] = 0.0;
+    out->hull_drag[i] = 0.0;
   }
 }
 
@@ -293,7 +340,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
         power_sum[s] += d->actuator_force[t->power_actuator[s]] * d->qvel[t->power_dof[s]];
     }
   }
-  snapshot(t, m, d, out, i);
+  snapshot(t, m, d, out, i, hydrodynamics && out->completed[i] > 0 && !out->diverged[i]);
 }
 
 typedef struct {

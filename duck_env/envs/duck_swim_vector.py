@@ -22,7 +22,6 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
-from duck_env.diagnostics import fin_thrust, hull_axial_drag
 from duck_env.envs.duck_swim import check_env_arguments, noisy_start
 from duck_env.observation import observation, observation_space, observation_structure
 
@@ -166,13 +165,9 @@ class DuckSwimVectorEnv(VectorEnv):
 
     def _info(self, power, forward, ctrl_cost, x_velocity) -> dict[str, Any]:
         batch, ix, n, out = self.batch, self.batch.index, self.num_envs, self.batch.outputs
-        fin_force, hull_drag = np.zeros((n, 2)), np.zeros(n)
-        fresh = np.flatnonzero(batch.hydro_fresh)
-        if len(fresh):
-            state = batch.hydro_state(fresh)
-            fin_force[fresh] = fin_thrust(batch.tables, ix, out.xmat[fresh], out.qacc[fresh],
-                                          state)
-            hull_drag[fresh] = hull_axial_drag(batch.tables, ix, state)
+        # a sub-env reset this step has no substep since: its forces read 0
+        fin_force = np.where(batch.hydro_fresh[:, None], out.fin_force, 0.0)
+        hull_drag = np.where(batch.hydro_fresh, out.hull_drag, 0.0)
         bar, buffer = out.stop[:, 0:2].copy(), out.stop[:, 2:4].copy()
         info = {
             "time": out.time.copy(),
