@@ -12,6 +12,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -353,50 +354,119 @@ typedef struct {
   const duck_outputs* out;
 } duck_chunk;
 
-static void* run_chunk(void* arg) {
-  const duck_chunk* c = (const duck_chunk*)arg;
+static void run_chunk(const duck_chunk* c) {
   for (int k = c->begin; k < c->end; k++) {
     const int i = c->ids[k];
     advance_one(c->tables, c->model, c->datas[i], i, c->nsub, c->hydrodynamics, c->ctrl,
                 c->out);
   }
+}
+
+/* A persistent pool of worker threads: starting threads, or waking sleeping ones, costs
+   ~50 µs a call on a VM, so workers spin briefly for the next call before sleeping, and
+   the caller spins for their results. One call uses the pool at a time (others run on
+   their own thread); a forked child starts with an empty pool (fork copies no threads). */
+#define MAX_WORKERS 64
+#define WORKER_SPINS 8000  /* ~200 µs of pause instructions */
+
+static inline void cpu_relax(void) {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  __asm__ __volatile__("yield");
+#endif
+}
+
+static struct {
+  pthread_mutex_t call;             /* held by the call using the pool */
+  pthread_mutex_t lock;             /* with `start`, lets idle workers sleep */
+  pthread_cond_t start;
+  int nworkers;
+  _Atomic unsigned long generation; /* bumped once per call */
+  _Atomic int pending;              /* workers still busy with this call */
+  const duck_chunk* chunks;         /* chunk w + 1 is worker w's */
+  int njobs;
+} pool = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER,
+          0, 0, 0, NULL, 0};
+static unsigned long worker_seen[MAX_WORKERS];  /* generation at each worker's start */
+
+static void pool_after_fork(void) {
+  pthread_mutex_init(&pool.call, NULL);
+  pthread_mutex_init(&pool.lock, NULL);
+  pthread_cond_init(&pool.start, NULL);
+  pool.nworkers = 0;
+}
+
+static void* pool_worker(void* arg) {
+  const int w = (int)(long)arg;
+  unsigned long seen = worker_seen[w];
+  for (;;) {
+    for (int spin = 0; spin < WORKER_SPINS && atomic_load(&pool.generation) == seen; spin++)
+      cpu_relax();
+    if (atomic_load(&pool.generation) == seen) {
+      pthread_mutex_lock(&pool.lock);
+      while (atomic_load(&pool.generation) == seen) pthread_cond_wait(&pool.start, &pool.lock);
+      pthread_mutex_unlock(&pool.lock);
+    }
+    seen = atomic_load(&pool.generation);
+    if (w + 1 < pool.njobs) run_chunk(&pool.chunks[w + 1]);
+    atomic_fetch_sub(&pool.pending, 1);
+  }
   return NULL;
 }
+
+/* Grow the pool to n workers; returns how many there are. Caller holds pool.call. */
+static int pool_reserve(int n) {
+  if (n > MAX_WORKERS) n = MAX_WORKERS;
+  while (pool.nworkers < n) {
+    pthread_t thread;
+    worker_seen[pool.nworkers] = atomic_load(&pool.generation);
+    if (pthread_create(&thread, NULL, pool_worker, (void*)(long)pool.nworkers) != 0) break;
+    pthread_detach(thread);
+    pool.nworkers++;
+  }
+  return pool.nworkers;
+}
+
+static pthread_once_t fork_once = PTHREAD_ONCE_INIT;
+static void register_fork_handler(void) { pthread_atfork(NULL, NULL, pool_after_fork); }
 
 /* Advance simulations ids[0..nids) by nsub substeps on up to nthread threads (the
    caller's included) and snapshot them. nsub = 0 only snapshots. datas[i] is the MjData
    of simulation i; outputs are written at row i; ctrl (N, nu), if not NULL, is copied to
-   each simulation's d->ctrl first. A diverged simulation is not stepped. Returns 0, or -1
-   if a thread could not be started (its simulations then run on the caller's thread). */
+   each simulation's d->ctrl first. A diverged simulation is not stepped. Returns the
+   number of threads used (fewer than asked if the pool is busy or cannot grow). */
 int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, const int* ids,
                  int nids, int nsub, int nthread, int hydrodynamics, const double* ctrl,
                  const duck_outputs* out) {
-  if (nthread < 1) nthread = 1;
   if (nthread > nids) nthread = nids;
+  if (nthread > MAX_WORKERS + 1) nthread = MAX_WORKERS + 1;
+  if (nthread > 1) {
+    pthread_once(&fork_once, register_fork_handler);
+    if (pthread_mutex_trylock(&pool.call) != 0) nthread = 1;  /* another call has it */
+  }
   if (nthread <= 1) {
     duck_chunk c = {t, m, datas, ids, 0, nids, nsub, hydrodynamics, ctrl, out};
     run_chunk(&c);
-    return 0;
+    return 1;
   }
+  nthread = 1 + pool_reserve(nthread - 1);
   duck_chunk chunks[nthread];
-  pthread_t threads[nthread];
-  int started[nthread], status = 0;
-  for (int w = 0; w < nthread; w++) {
+  for (int w = 0; w < nthread; w++)
     chunks[w] = (duck_chunk){t, m, datas, ids, (int)((long)nids * w / nthread),
                              (int)((long)nids * (w + 1) / nthread), nsub, hydrodynamics, ctrl,
                              out};
-    started[w] = 0;
-  }
-  for (int w = 1; w < nthread; w++) {
-    started[w] = pthread_create(&threads[w], NULL, run_chunk, &chunks[w]) == 0;
-    if (!started[w]) status = -1;
-  }
+  pool.chunks = chunks;
+  pool.njobs = nthread;
+  atomic_store(&pool.pending, pool.nworkers);
+  pthread_mutex_lock(&pool.lock);  /* a worker going to sleep cannot miss the bump */
+  atomic_fetch_add(&pool.generation, 1);
+  pthread_cond_broadcast(&pool.start);
+  pthread_mutex_unlock(&pool.lock);
   run_chunk(&chunks[0]);
-  for (int w = 1; w < nthread; w++) {
-    if (started[w]) pthread_join(threads[w], NULL);
-    else run_chunk(&chunks[w]);
-  }
-  return status;
+  while (atomic_load(&pool.pending) > 0) cpu_relax();
+  pthread_mutex_unlock(&pool.call);
+  return nthread;
 }
 
 /* MuJoCo version the kernel was compiled against (mj_version() at build time). */
