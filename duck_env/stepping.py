@@ -137,51 +137,68 @@ class NumpyStepper(Stepper):
         self._bodies, self._roots = _as_slice(tables.body_ids), _as_slice(tables.root_ids)
 
     def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
-        model, out = self.model, self.outputs
-        ids = np.arange(len(self.datas)) if ids is None else np.asarray(ids, dtype=np.intp)
-        for i in ids:
-            if ctrl is not None:
-                self.datas[i].ctrl[:] = ctrl[i]
+        model, out, datas_all = self.model, self.outputs, self.datas
+        actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
+        ids = range(len(datas_all)) if ids is None else [int(i) for i in ids]
+        if ctrl is not None:
+            for i in ids:
+                datas_all[i].ctrl[:] = ctrl[i]
         out.completed[ids] = 0
         out.power_sum[ids] = 0.0
-        active = ids[out.diverged[ids] == 0]
+        active = [i for i in ids if not out.diverged[i]]
+        state = None
         for _ in range(nsub):
-            if len(active) == 0:
+            if not active:
                 break
-            datas = [self.datas[i] for i in active]
+            datas = [datas_all[i] for i in active]
             for data in datas:
                 mujoco.mj_step1(model, data)
             if hydrodynamics:
-                self._apply_loads(active, datas)
-            for i, data in zip(active, datas, strict=True):
+                state = self._apply_loads(datas)
+            survivors = []
+            for k, data in enumerate(datas):
                 mujoco.mj_step2(model, data)
-                if not velocities_sane(data.qvel):
-                    out.diverged[i] = 1
+                if velocities_sane(data.qvel):
+                    survivors.append(k)
                     continue
+                out.diverged[active[k]] = 1
+                if state is not None:
+                    self._store(state, [k], [active[k]])  # the state of its last substep
+            if len(survivors) < len(active):
+                state = None if state is None else _rows(state, survivors)
+                active = [active[k] for k in survivors]
+            for i in active:
+                data = datas_all[i]
                 out.completed[i] += 1
-                out.power_sum[i] += data.actuator_force[self.index.actuators] * data.qvel[
-                    self.index.shaft_dof]
-            active = active[out.diverged[active] == 0]
+                out.power_sum[i] += data.actuator_force[actuators] * data.qvel[shaft_dof]
+        if state is not None and active:
+            self._store(state, slice(None), active)
         for i in ids:
             self._snapshot(i, hydrodynamics and out.completed[i] > 0 and not out.diverged[i])
 
-    def _apply_loads(self, active: np.ndarray, datas: list[mujoco.MjData]) -> None:
-        model, out, bodies, roots = self.model, self.outputs, self._bodies, self._roots
+    def _apply_loads(self, datas: list[mujoco.MjData]) -> HydroState:
+        model, bodies, roots = self.model, self._bodies, self._roots
         qfrc, inertia, state = hydrodynamic_loads(
             self.tables, model.opt.timestep,
-            np.stack([d.xpos[bodies] for d in datas]),
-            np.stack([d.xmat[bodies] for d in datas]).reshape(len(datas), -1, 3, 3),
-            np.stack([d.subtree_com[roots] for d in datas]),
-            np.stack([d.cdof for d in datas]), np.stack([d.cdof_dot for d in datas]),
-            np.stack([d.qvel for d in datas]),
+            _stacked([d.xpos[bodies] for d in datas]),
+            _stacked([d.xmat[bodies] for d in datas]).reshape(len(datas), -1, 3, 3),
+            _stacked([d.subtree_com[roots] for d in datas]),
+            _stacked([d.cdof for d in datas]), _stacked([d.cdof_dot for d in datas]),
+            _stacked([d.qvel for d in datas]),
         )
-        out.jacobian[active], out.drag[active] = state.jacobians, state.drag
-        out.buoyancy[active], out.added_mass_bias[active] = state.buoyancy, state.added_mass_bias
         m_add = inertia.reshape(len(datas), -1)[:, self._m_index]
         for k, data in enumerate(datas):
             data.qfrc_applied[:] = qfrc[k]
             data.M[:] += m_add[k]
             mujoco.mj_factorM(model, data)
+        return state
+
+    def _store(self, state: HydroState, rows, ids) -> None:
+        """Record rows ``rows`` of a batched ``state`` as those of simulations ``ids``."""
+        out = self.outputs
+        out.jacobian[ids], out.drag[ids] = state.jacobians[rows], state.drag[rows]
+        out.buoyancy[ids] = state.buoyancy[rows]
+        out.added_mass_bias[ids] = state.added_mass_bias[rows]
 
     def _snapshot(self, i: int, fresh: bool) -> None:
         out, data = self.outputs, self.datas[i]
@@ -254,6 +271,17 @@ class CompiledStepper(Stepper):
             kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
+
+
+def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(arrays)``, as a view when there is only one."""
+    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+
+
+def _rows(state: HydroState, keep: np.ndarray) -> HydroState:
+    """The rows ``keep`` of a batched ``state``."""
+    return HydroState(jacobians=state.jacobians[keep], drag=state.drag[keep],
+                      buoyancy=state.buoyancy[keep], added_mass_bias=state.added_mass_bias[keep])
 
 
 def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,

@@ -1,14 +1,20 @@
 """Speed of DuckSwim-v0 beside its references, measured in one process.
 
-``--vector 1 16 64 256`` adds a table of vector envs: the native batched env, Gymnasium's
-SyncVectorEnv/AsyncVectorEnv of single envs, SB3's SubprocVecEnv (at N = 2, two worker
-processes), Swimmer-v5's SyncVectorEnv, and raw ``mujoco.batch`` substeps/s of the same
-compiled model with hydrodynamics off on one thread.
+Prints env steps/s of ``duck_env/DuckSwim-v0`` under a constant action (compiled kernel,
+and the NumPy backend), raw ``mj_step`` substeps/s of the same compiled model with
+hydrodynamics off, a ``DuckSim`` substep with hydrodynamics on, and env steps/s of
+Gymnasium's ``Swimmer-v5``, with ratios. Each figure is the best of ``--repeats``
+interleaved rounds (the machine is noisy).
 
-Prints env steps/s of ``duck_env/DuckSwim-v0`` under a constant action, raw ``mj_step``
-substeps/s of the same compiled model with hydrodynamics off, a ``DuckSim`` substep
-with hydrodynamics on, and env steps/s of Gymnasium's ``Swimmer-v5``, with ratios. Each
-figure is the best of ``--repeats`` interleaved rounds (the machine is noisy).
+``--vector 1 16 64 256`` adds a table of vector envs: the native batched env and raw
+``mujoco.batch`` substeps/s of the same compiled model with hydrodynamics off, both at
+each ``--threads`` count, Gymnasium's SyncVectorEnv/AsyncVectorEnv of single envs, SB3's
+SubprocVecEnv (at N = 2, two worker processes) and Swimmer-v5's SyncVectorEnv.
+``--ppo-steps K`` adds PPO training frames/s (``duck-train`` defaults) on the native
+and dummy VecEnvs. ``--json``/``--markdown`` save the results.
+
+    python scripts/benchmark.py --vector 1 16 64 256 --ppo-steps 40960 \
+        --json results/benchmark.json --markdown results/benchmark.md
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import numpy as np
 
 import duck_env  # noqa: F401  (registers the env)
 from duck_env import DuckSim
+from duck_env.envs.duck_swim_vector import available_cpus
 
 
 def _rate(fn, n: int) -> float:
@@ -48,65 +55,116 @@ def swimmer_steps(n: int, env: gym.Env) -> None:
             env.reset()
 
 
-def _vector_rate(venv, num_envs: int, steps: int) -> float:
-    """Env steps/s (all sub-envs together) of a Gymnasium or SB3 vector env; closes it."""
+def _vector_rate(venv, num_envs: int, steps: int, repeats: int = 1) -> float:
+    """Env steps/s (all sub-envs together, best of ``repeats``) of a Gymnasium or SB3
+    vector env; closes it."""
     try:
         actions = np.full((num_envs,) + venv.action_space.shape[-1:], 0.3, dtype=np.float32)
         venv.reset()
         venv.step(actions)
-        start = time.perf_counter()
-        for _ in range(steps):
-            venv.step(actions)
-        return steps * num_envs / (time.perf_counter() - start)
+        best = 0.0
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(steps):
+                venv.step(actions)
+            best = max(best, steps * num_envs / (time.perf_counter() - start))
+        return best
     finally:
         venv.close()
 
 
-def vector_table(sizes: list[int], env_steps: int, async_max: int) -> list[dict]:
-    """Env steps/s per vectorization at each N, with MuJoCo's own batch as reference."""
-    from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
+def _batch_rate(n: int, threads: int, substeps: int, repeats: int) -> float:
+    """Raw ``mujoco.batch`` substeps/s of the duck model, hydrodynamics off (best of rounds)."""
     from mujoco.batch import Batch
+
+    batch = Batch(DuckSim(hydrodynamics=False).model, nsim=n, nthread=threads)
+    batch.ctrl = np.full((n, 2), 0.3)
+    best = 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        batch.step(nstep=substeps)
+        best = max(best, n * substeps / (time.perf_counter() - start))
+    return best
+
+
+def vector_table(sizes: list[int], threads: list[int], env_steps: int, async_max: int,
+                 repeats: int) -> list[dict]:
+    """Env steps/s per vectorization at each N, with MuJoCo's own batch as reference.
+
+    The native env and ``mujoco.batch`` run at each thread count of ``threads``; the
+    others are single-threaded by construction (Async/Subproc use one process per env).
+    """
+    from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from duck_env.envs.duck_swim_vector import DuckSwimVectorEnv
 
+    frame_skip = 4
     rows = []
     for n in sizes:
         steps = max(5, env_steps // n)
-        row = {"num_envs": n, "native": _vector_rate(DuckSwimVectorEnv(num_envs=n), n, steps)}
-        row["sync"] = _vector_rate(SyncVectorEnv([_make_duck] * n), n, steps)
+        row: dict = {"num_envs": n}
+        for t in threads:
+            row[f"native_{t}t"] = _vector_rate(DuckSwimVectorEnv(num_envs=n, num_threads=t), n,
+                                               steps, repeats)
+            row[f"mujoco_batch_substeps_{t}t"] = _batch_rate(n, t, steps * frame_skip, repeats)
+            row[f"native_substeps_over_batch_{t}t"] = (
+                row[f"native_{t}t"] * frame_skip / row[f"mujoco_batch_substeps_{t}t"])
+        row["sync"] = _vector_rate(SyncVectorEnv([_make_duck] * n), n, steps, repeats)
         row["async"] = (_vector_rate(AsyncVectorEnv([_make_duck] * n), n, steps)
                         if n <= async_max else None)
         row["sb3_subproc"] = (_vector_rate(SubprocVecEnv([_make_duck] * n), n, steps)
                               if n == 2 else None)
         row["swimmer_sync"] = _vector_rate(
-            SyncVectorEnv([lambda: gym.make("Swimmer-v5")] * n), n, steps)
-        sim = DuckSim(hydrodynamics=False)
-        batch = Batch(sim.model, nsim=n, nthread=1)
-        batch.ctrl = np.full((n, 2), 0.3)
-        frame_skip = 4
-        start = time.perf_counter()
-        batch.step(nstep=steps * frame_skip)
-        row["mujoco_batch_substeps"] = n * steps * frame_skip / (time.perf_counter() - start)
-        row["native_substeps_over_batch"] = row["native"] * frame_skip / row[
-            "mujoco_batch_substeps"]
-        row["native_over_sync"] = row["native"] / row["sync"]
+            SyncVectorEnv([lambda: gym.make("Swimmer-v5")] * n), n, steps, repeats)
+        best_native = max(row[f"native_{t}t"] for t in threads)
+        row["native_over_sync"] = best_native / row["sync"]
         rows.append(row)
-        print(_format_row(row), flush=True)
+        print(_format_row(row, _columns(threads)), flush=True)
     return rows
+
+
+def ppo_frames_per_second(kinds: list[str], timesteps: int) -> dict[str, float]:
+    """PPO training frames/s with the default ``duck-train`` settings on each VecEnv kind
+    (rollouts and updates, ``timesteps`` env steps each; no eval, no checkpoints)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import algo_kwargs, default_config, make_vec_env
+
+    config = default_config("ppo")
+    torch.set_num_threads(config["torch_threads"])
+    rates = {}
+    for kind in kinds:
+        venv = VecNormalize(make_vec_env(config, kind=kind), gamma=config["hyperparams"]["gamma"],
+                            **config["normalize"])
+        model = PPO(env=venv, seed=0, device="cpu", verbose=0, **algo_kwargs(config))
+        start = time.perf_counter()
+        model.learn(timesteps)
+        rates[kind] = model.num_timesteps / (time.perf_counter() - start)
+        venv.close()
+        print(f"PPO {kind}: {rates[kind]:,.0f} frames/s over {model.num_timesteps} steps",
+              flush=True)
+    return rates
 
 
 def _make_duck() -> gym.Env:
     return gym.make("duck_env/DuckSwim-v0")  # worker processes re-import this module
 
 
-COLUMNS = ("num_envs", "native", "sync", "async", "sb3_subproc", "swimmer_sync",
-           "mujoco_batch_substeps", "native_substeps_over_batch", "native_over_sync")
+def _columns(threads: list[int]) -> list[str]:
+    per_thread = []
+    for t in threads:
+        per_thread += [f"native_{t}t", f"mujoco_batch_substeps_{t}t",
+                       f"native_substeps_over_batch_{t}t"]
+    return ["num_envs", *per_thread, "sync", "async", "sb3_subproc", "swimmer_sync",
+            "native_over_sync"]
 
 
-def _format_row(row: dict) -> str:
+def _format_row(row: dict, columns: list[str]) -> str:
     cells = []
-    for key in COLUMNS:
+    for key in columns:
         value = row[key]
         if value is None:
             cells.append("—")
@@ -115,6 +173,24 @@ def _format_row(row: dict) -> str:
         else:
             cells.append(f"{value:.3f}")
     return "| " + " | ".join(cells) + " |"
+
+
+def markdown(result: dict) -> str:
+    """The results as Markdown: single-env figures, the vector table, PPO frames/s."""
+    lines = ["| quantity | value |", "|---|---|"]
+    for key, value in result.items():
+        if not isinstance(value, (dict, list)):
+            lines.append(f"| {key} | {value:,.3f} |" if isinstance(value, float) else
+                         f"| {key} | {value} |")
+    if "vector" in result:
+        columns = _columns(result["vector_threads"])
+        lines += ["", "env steps/s (all sub-envs); mujoco.batch: raw substeps/s, hydro off",
+                  "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+        lines += [_format_row(row, columns) for row in result["vector"]]
+    if "ppo_frames_per_s" in result:
+        lines += ["", "| PPO vec env | frames/s |", "|---|---|"]
+        lines += [f"| {k} | {v:,.0f} |" for k, v in result["ppo_frames_per_s"].items()]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -126,10 +202,19 @@ def main(argv: list[str] | None = None) -> None:
                         help="also time vector envs at these N (e.g. 1 16 64 256)")
     parser.add_argument("--async-max", type=int, default=16,
                         help="largest N for AsyncVectorEnv (one process per env)")
+    parser.add_argument("--threads", type=int, nargs="+", default=None,
+                        help="thread counts of the native env and mujoco.batch "
+                             "(default: 1 and the CPUs available)")
+    parser.add_argument("--ppo-steps", type=int, default=0,
+                        help="also time PPO training (default settings) for this many "
+                             "env steps on the native and dummy VecEnvs")
+    parser.add_argument("--markdown", type=Path, default=None)
     args = parser.parse_args(argv)
 
     duck = gym.make("duck_env/DuckSwim-v0").unwrapped
     duck.reset(seed=0)
+    duck_numpy = gym.make("duck_env/DuckSwim-v0", backend="numpy").unwrapped
+    duck_numpy.reset(seed=0)
     swimmer = gym.make("Swimmer-v5").unwrapped
     swimmer.reset(seed=0)
     raw = DuckSim(duck.config, hydrodynamics=False)
@@ -145,23 +230,29 @@ def main(argv: list[str] | None = None) -> None:
         for _ in range(n):
             hydro.step()
 
-    best = {"duck_env": 0.0, "raw_mj_step": 0.0, "duck_substep": 0.0, "swimmer_v5": 0.0}
+    timed = {
+        "duck_env": (lambda n: duck_env_steps(n, duck), args.steps),
+        "duck_env_numpy": (lambda n: duck_env_steps(n, duck_numpy), args.steps // 4),
+        "raw_mj_step": (raw_steps, substeps),
+        "duck_substep": (hydro_steps, substeps),
+        "swimmer_v5": (lambda n: swimmer_steps(n, swimmer), args.steps),
+    }
+    best = dict.fromkeys(timed, 0.0)
     for _ in range(args.repeats):
-        best["duck_env"] = max(best["duck_env"], _rate(lambda n: duck_env_steps(n, duck),
-                                                       args.steps))
-        best["raw_mj_step"] = max(best["raw_mj_step"], _rate(raw_steps, substeps))
-        best["duck_substep"] = max(best["duck_substep"], _rate(hydro_steps, substeps))
-        best["swimmer_v5"] = max(best["swimmer_v5"], _rate(lambda n: swimmer_steps(n, swimmer),
-                                                           args.steps))
+        for name, (fn, n) in timed.items():
+            best[name] = max(best[name], _rate(fn, n))
     frame_skip = duck.frame_skip
     result = {
+        "backend": duck.sim.backend,
         "duck_env_steps_per_s": best["duck_env"],
+        "duck_env_steps_per_s_numpy_backend": best["duck_env_numpy"],
         "duck_substeps_per_s_with_hydro": best["duck_substep"],
         "raw_mj_step_per_s_hydro_off": best["raw_mj_step"],
         "swimmer_v5_steps_per_s": best["swimmer_v5"],
         "frame_skip": frame_skip,
         "timestep_s": duck.config.timestep,
         "ratio_env_to_swimmer": best["duck_env"] / best["swimmer_v5"],
+        "ratio_env_compiled_to_numpy": best["duck_env"] / best["duck_env_numpy"],
         "ratio_env_substeps_to_raw": best["duck_env"] * frame_skip / best["raw_mj_step"],
         "ratio_hydro_substep_to_raw": best["duck_substep"] / best["raw_mj_step"],
         "share_of_env_step_in_substeps": best["duck_env"] * frame_skip / best["duck_substep"],
@@ -171,11 +262,19 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{key:<{width}}  {value:,.3f}" if isinstance(value, float) else
               f"{key:<{width}}  {value}")
     if args.vector:
-        print("\nenv steps/s (all sub-envs); mujoco.batch: raw substeps/s, hydro off, 1 thread")
-        print("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
-        result["vector"] = vector_table(args.vector, args.steps, args.async_max)
+        threads = args.threads or sorted({1, available_cpus()})
+        columns = _columns(threads)
+        print("\nenv steps/s (all sub-envs); mujoco.batch: raw substeps/s, hydro off")
+        print("| " + " | ".join(columns) + " |\n|" + "---|" * len(columns))
+        result["vector_threads"] = threads
+        result["vector"] = vector_table(args.vector, threads, args.steps, args.async_max,
+                                        args.repeats)
+    if args.ppo_steps:
+        result["ppo_frames_per_s"] = ppo_frames_per_second(["native", "dummy"], args.ppo_steps)
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2))
+    if args.markdown is not None:
+        args.markdown.write_text(markdown(result))
 
 
 if __name__ == "__main__":

@@ -142,7 +142,11 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     ``gymnasium.make("duck_env/DuckSwim-v0", config=DuckConfig(...), frame_skip=4,
     episode_seconds=30.0, forward_reward_weight=1.0, ctrl_cost_weight=1e-3,
     reset_noise_scale=0.01, exclude_current_positions_from_observation=True,
-    render_mode=None, width=480, height=480)``.
+    render_mode=None, width=480, height=480, camera_name=None, backend=None)``.
+    ``backend`` picks what steps the physics: ``"c"`` (the compiled kernel of
+    ``duck_env.kernel``, built on first use), ``"numpy"`` (the pure-Python reference) or
+    ``"auto"`` (C if it builds, else NumPy with a warning); default: the
+    ``DUCK_ENV_BACKEND`` environment variable, else ``auto``. The two agree to rounding.
 
     ## Version History
     * v0: initial release.
@@ -163,11 +167,12 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         width: int = 480,
         height: int = 480,
         camera_name: str | None = None,
+        backend: str | None = None,
     ):
         utils.EzPickle.__init__(
             self, config, frame_skip, episode_seconds, forward_reward_weight, ctrl_cost_weight,
             reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
-            height, camera_name,
+            height, camera_name, backend,
         )
         config = DuckConfig() if config is None else config
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
@@ -177,7 +182,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
             )
 
-        self.sim = DuckSim(config)
+        self.sim = DuckSim(config, backend=backend)
         self.config = config
         self.model, self.data = self.sim.model, self.sim.data
         self.frame_skip = int(frame_skip)
