@@ -47,6 +47,10 @@ class KernelUnavailable(RuntimeError):
     """The compiled kernel cannot be built or loaded on this machine."""
 
 
+class KernelFallbackWarning(UserWarning):
+    """``auto`` fell back to the NumPy path because the kernel cannot be built."""
+
+
 class _Tables(ctypes.Structure):
     """Mirror of ``duck_tables`` in duck_kernel.c."""
 
@@ -103,15 +107,16 @@ def resolve_backend(backend: str | None = None) -> str:
     except KernelUnavailable as error:
         if backend == "c":
             raise
-        _warn_fallback(str(error))
+        _warn_fallback(_first_failure or str(error))
         return "numpy"
     return "c"
 
 
-@functools.cache
+@functools.cache  # once per process: every later simulation falls back the same way
 def _warn_fallback(reason: str) -> None:
-    warnings.warn(f"duck_env: compiled kernel unavailable, using the NumPy path (about 5x "
-                  f"slower): {reason}", RuntimeWarning, stacklevel=3)
+    warnings.warn(f"duck_env: compiled kernel unavailable, using the NumPy path (about 6x "
+                  f"slower; set DUCK_ENV_BACKEND=numpy to silence this): {reason}",
+                  KernelFallbackWarning, stacklevel=3)
 
 
 def _mujoco_library() -> Path:
@@ -161,16 +166,42 @@ def _build(target: Path) -> None:
         if result.returncode != 0:
             raise KernelUnavailable(
                 f"{shlex.join(command)} failed:\n{result.stderr.strip()[-2000:]}")
+        if not scratch.exists():
+            raise KernelUnavailable(f"{shlex.join(command)} exited 0 but wrote no library")
         os.replace(scratch, target)
 
 
-@functools.cache
+_first_failure: str | None = None  # why the last build failed, so it is not retried
+
+
 def load_library() -> ctypes.CDLL:
-    """Build (once per source and MuJoCo version) and load the kernel.
+    """Build (once per source, MuJoCo version and flags) and load the kernel; a failure is
+    remembered too, so a process tries to build at most once (``cache_clear()`` forgets).
 
     Raises:
         KernelUnavailable: no working C compiler, headers, or a version mismatch.
     """
+    global _first_failure
+    if _first_failure is not None:
+        raise KernelUnavailable(_first_failure)
+    try:
+        return _load_library()
+    except KernelUnavailable as error:
+        _first_failure = str(error)
+        raise
+
+
+def _cache_clear() -> None:
+    global _first_failure
+    _first_failure = None
+    _load_library.cache_clear()
+
+
+load_library.cache_clear = _cache_clear
+
+
+@functools.cache
+def _load_library() -> ctypes.CDLL:
     key = hashlib.sha256(SOURCE.read_bytes())
     key.update(f"{mujoco.__version__}|{platform.machine()}|{sys.platform}|".encode())
     key.update(shlex.join(_compiler() + _optimization_flags()).encode())

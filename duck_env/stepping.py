@@ -122,6 +122,16 @@ class Stepper:
         ones, and snapshot them; ``ctrl`` (N, nu), if given, sets their controls first."""
         raise NotImplementedError
 
+    def _checked_ids(self, ids) -> np.ndarray | None:
+        """``ids`` as int32, or ``IndexError`` naming the allowed range (C would crash)."""
+        if ids is None:
+            return None
+        ids = np.ascontiguousarray(ids, dtype=np.int32).reshape(-1)
+        if ids.size and (ids.min() < 0 or ids.max() >= len(self.datas)):
+            raise IndexError(f"simulation ids must be in [0, {len(self.datas) - 1}], got "
+                             f"{ids[(ids < 0) | (ids >= len(self.datas))][:5].tolist()}")
+        return ids
+
 
 class NumpyStepper(Stepper):
     """The reference path: one vectorized :func:`hydrodynamic_loads` per substep."""
@@ -139,7 +149,8 @@ class NumpyStepper(Stepper):
     def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
         model, out, datas_all = self.model, self.outputs, self.datas
         actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
-        ids = range(len(datas_all)) if ids is None else [int(i) for i in ids]
+        ids = self._checked_ids(ids)
+        ids = range(len(datas_all)) if ids is None else ids.tolist()
         if ctrl is not None:
             for i in ids:
                 datas_all[i].ctrl[:] = ctrl[i]
@@ -258,7 +269,8 @@ class CompiledStepper(Stepper):
         self._model = ctypes.c_void_p(model._address)
 
     def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
-        ids = self._all if ids is None else np.ascontiguousarray(ids, dtype=np.int32)
+        ids = self._checked_ids(ids)
+        ids = self._all if ids is None else ids
         ctrl_p = None
         if ctrl is not None:
             ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)

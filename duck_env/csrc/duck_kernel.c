@@ -450,7 +450,8 @@ int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, c
     run_chunk(&c);
     return 1;
   }
-  nthread = 1 + pool_reserve(nthread - 1);
+  const int workers = pool_reserve(nthread - 1);
+  if (nthread > 1 + workers) nthread = 1 + workers;  /* the pool could not grow */
   duck_chunk chunks[nthread];
   for (int w = 0; w < nthread; w++)
     chunks[w] = (duck_chunk){t, m, datas, ids, (int)((long)nids * w / nthread),
