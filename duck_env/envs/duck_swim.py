@@ -60,6 +60,23 @@ def noisy_start(
     return qpos, rng.uniform(-scale, scale, nv)
 
 
+def reward_terms(
+    x_velocity: np.ndarray | float, actions: np.ndarray, forward_reward_weight: float,
+    ctrl_cost_weight: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(forward_reward, ctrl_cost)`` of one env or a batch: ``forward_reward_weight ×
+    x_velocity`` (m/s) and ``ctrl_cost_weight × Σ action²`` over the last axis; the reward
+    is their difference."""
+    forward = forward_reward_weight * np.asarray(x_velocity, dtype=np.float64)
+    return forward, ctrl_cost_weight * np.sum(np.square(actions), axis=-1)
+
+
+def episode_over(time: np.ndarray | float, episode_seconds: float, timestep: float):
+    """True once simulated ``time`` (s) has reached ``episode_seconds`` (to half a
+    physics step, so rounding of the accumulated clock cannot add a step)."""
+    return np.asarray(time) >= episode_seconds - 0.5 * timestep
+
+
 def check_action(action: np.ndarray) -> np.ndarray:
     """The action as float64 (2,) clipped to [-1, 1]; ``ValueError`` if NaN, inf or misshaped."""
     action = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -249,10 +266,10 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             obs = self._get_obs()
             x_velocity = (data.xpos[ix.hull_body, 0] - x_before) / self.dt
         self._last_obs = obs
-        forward_reward = self._forward_reward_weight * x_velocity
-        ctrl_cost = self._ctrl_cost_weight * float(np.sum(np.square(action)))
+        forward_reward, ctrl_cost = reward_terms(x_velocity, action, self._forward_reward_weight,
+                                                 self._ctrl_cost_weight)
         reward = forward_reward - ctrl_cost
-        truncated = data.time >= self.episode_seconds - 0.5 * self.model.opt.timestep
+        truncated = episode_over(data.time, self.episode_seconds, self.model.opt.timestep)
         info = self._info(power, forward_reward, ctrl_cost, x_velocity, diverged)
         if self.render_mode == "human":
             self.render()

@@ -22,7 +22,12 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
-from duck_env.envs.duck_swim import check_env_arguments, noisy_start
+from duck_env.envs.duck_swim import (
+    check_env_arguments,
+    episode_over,
+    noisy_start,
+    reward_terms,
+)
 from duck_env.observation import observation, observation_space, observation_structure
 
 
@@ -146,12 +151,13 @@ class DuckSwimVectorEnv(VectorEnv):
         x_velocity = np.zeros(self.num_envs)
         moved = (out.xpos[running, ix.hull_body, 0] - x_before[running]) / self.dt
         x_velocity[running] = np.where(diverged[running], 0.0, moved)
-        forward = self._forward_reward_weight * x_velocity
-        ctrl_cost = self._ctrl_cost_weight * np.sum(np.square(actions), axis=1)
+        forward, ctrl_cost = reward_terms(x_velocity, actions, self._forward_reward_weight,
+                                          self._ctrl_cost_weight)
         ctrl_cost[resetting] = 0.0
         rewards = forward - ctrl_cost
         terminated = diverged & ~self._autoreset
-        truncated = (out.time >= self.episode_seconds - 0.5 * self.config.timestep) & ~terminated
+        truncated = episode_over(out.time, self.episode_seconds, self.config.timestep)
+        truncated &= ~terminated
         truncated[resetting] = False
         info = self._info(power, forward, ctrl_cost, x_velocity)
         self._last_obs[:] = obs
