@@ -20,13 +20,9 @@ similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.
 learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
 
 The 4 envs run in the batched native vector env (``vec_env: native``) by default: the
-same MDP as a ``DummyVecEnv`` of single envs bit for bit (the default 1 M-step run gives
-identical policy weights either way), in 805.6 s instead of ~1,160 s here. Before it,
-the default was ``DummyVecEnv``: on our 2-core machines it
-measured as fast as, or faster than, ``SubprocVecEnv`` (PPO 1M-step-config, 16k steps:
-dummy 4 envs 1,414 steps/s, subproc 4 workers 1,200; 2 envs: dummy 1,129-1,192, subproc
-1,046-1,176), because each env step is only ~0.5 ms and the pipe round trip to the
-workers costs about as much as it saves; it also leaves the second core free.
+same MDP as a ``DummyVecEnv`` of single envs bit for bit (a full 1 M-step run gave
+identical policy weights either way, on the NumPy backend). On the compiled kernel the
+default run trains in ~400 s here. ``vec_env: dummy`` steps single envs in this process.
 ``vec_env: subproc`` (``--vec-env subproc``) uses worker processes, with
 ``torch_threads`` (1) torch threads and one BLAS thread in each, for machines with more
 cores or slower env steps.
