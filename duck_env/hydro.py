@@ -18,7 +18,7 @@ spatial inertia, so its force follows Kirchhoff's equations, exactly like a rigi
 inertia in MuJoCo's recursive Newton-Euler: ``w = -(S α + ξ ×* S ξ)`` with ``α`` the
 body's spatial acceleration. The part proportional to the joint accelerations,
 ``Σ_b Y_bᵀ S_b Y_b q̈``, is implicit: it is added to the joint-space inertia matrix between
-``mj_step1`` and ``mj_step2`` (see :mod:`duck_env.sim`), because the explicit form
+``mj_step1`` and ``mj_step2`` (see :mod:`duck_env.stepping`), because the explicit form
 ``-m_a a_{n-1}`` diverges once the added mass exceeds the body's own (as UUV Simulator,
 Gazebo and WEC-Sim users found). The
 velocity-product part (the bias acceleration ``cdof_dot q̇`` and ``ξ ×* S ξ``, which holds
@@ -200,7 +200,7 @@ def generalized_force(jacobians: np.ndarray, wrenches: np.ndarray) -> np.ndarray
 def generalized_inertia(jacobians: np.ndarray, body_matrices: np.ndarray) -> np.ndarray:
     """Joint-space matrix (..., nv, nv) ``Σ_b Y_bᵀ A_b Y_b`` of body-frame 6 × 6 matrices ``A_b``.
 
-    With ``A_b = S_b`` this is the generalized added mass; :mod:`duck_env.sim` passes
+    With ``A_b = S_b`` this is the generalized added mass; :func:`hydrodynamic_loads` passes
     ``S_b + h D_b`` so the drag damping ``D_b`` is integrated implicitly too.
     """
     return (jacobians @ body_matrices @ np.swapaxes(jacobians, -1, -2)).sum(axis=-3)
@@ -221,10 +221,10 @@ class HydroState:
     Wrenches are ``[torque about body origin (N·m), force (N)]``.
     """
 
-    jacobians: np.ndarray  # (B, nv, 6)
-    drag: np.ndarray  # (B, 6)
-    buoyancy: np.ndarray  # (B, 6)
-    added_mass_bias: np.ndarray  # (B, 6) velocity-product part of the added-mass wrench
+    jacobians: np.ndarray  # (..., B, nv, 6)
+    drag: np.ndarray  # (..., B, 6)
+    buoyancy: np.ndarray  # (..., B, 6)
+    added_mass_bias: np.ndarray  # (..., B, 6) velocity-product part of the added-mass wrench
 
     def added_mass(self, qacc: np.ndarray, tables: HydroTables) -> np.ndarray:
         """Added-mass reaction wrenches (B, 6) for the accelerations ``qacc`` of that step."""

@@ -2,7 +2,7 @@
 
 Python calls per simulation per substep bound the NumPy path's speed: the implicit added
 mass must enter ``data.M`` between ``mj_step1`` and ``mj_step2``. The C kernel runs that
-sequence and the water loads of :func:`duck_env.sim.hydrodynamic_loads` for N vehicles
+sequence and the water loads of :func:`duck_env.hydro.hydrodynamic_loads` for N vehicles
 and several substeps in one call, on POSIX threads. It is compiled with the system C
 compiler against the installed MuJoCo's own headers and library, cached per source,
 MuJoCo version and platform, and loaded with ``ctypes``.
@@ -14,7 +14,8 @@ Backend choice, environment variable ``DUCK_ENV_BACKEND``:
 * ``numpy``: the pure-Python reference path (no compiler needed).
 
 ``DUCK_ENV_CACHE`` overrides the cache folder (default ``$XDG_CACHE_HOME/duck_env`` or
-``~/.cache/duck_env``), ``CC`` the compiler and ``DUCK_ENV_CFLAGS`` its optimization flags
+``~/.cache/duck_env``), ``CC`` the compiler (default: Python's own if installed, else
+``cc``) and ``DUCK_ENV_CFLAGS`` its optimization flags
 (default ``-O3``; e.g. ``-O3 -march=native`` for a kernel tuned to this CPU).
 """
 
@@ -26,6 +27,7 @@ import hashlib
 import os
 import platform
 import shlex
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -38,6 +40,7 @@ import numpy as np
 
 SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
 BACKENDS = ("auto", "c", "numpy")
+ERROR_SIZE = 256  # bytes of MuJoCo error message kept per simulation (as in the C)
 
 _int_p = ctypes.POINTER(ctypes.c_int)
 _double_p = ctypes.POINTER(ctypes.c_double)
@@ -63,7 +66,7 @@ class _Tables(ctypes.Structure):
         ("buoy_body", _int_p), ("buoy_pos", _double_p), ("buoy_force", _double_p),
         ("added_mass", _double_p), ("m_address", _int_p),
         ("npower", ctypes.c_int), ("power_actuator", _int_p), ("power_dof", _int_p),
-        ("ntendon", ctypes.c_int), ("tendon_slot", _int_p), ("nslot", ctypes.c_int),
+        ("tendon_slot", _int_p), ("nslot", ctypes.c_int),
         ("nthrust", ctypes.c_int), ("thrust_row", _int_p), ("thrust_side", _int_p),
         ("hull_row", ctypes.c_int), ("hull_body", ctypes.c_int),
         ("max_speed", ctypes.c_double),
@@ -80,6 +83,7 @@ class _Outputs(ctypes.Structure):
         ("time", _double_p), ("qpos", _double_p), ("qvel", _double_p), ("qacc", _double_p),
         ("xpos", _double_p), ("xmat", _double_p), ("stop", _double_p),
         ("fin_force", _double_p), ("hull_drag", _double_p),
+        ("error", ctypes.POINTER(ctypes.c_char)),
     ]
 
 
@@ -136,11 +140,53 @@ def cache_dir() -> Path:
 
 
 def _compiler() -> list[str]:
-    return shlex.split(os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc")
+    """``$CC``, else the compiler Python was built with if it is installed, else ``cc``."""
+    if os.environ.get("CC"):
+        return shlex.split(os.environ["CC"])
+    configured = shlex.split(sysconfig.get_config_var("CC") or "")
+    if configured and shutil.which(configured[0]):
+        return configured
+    return ["cc"]
 
 
 def _optimization_flags() -> list[str]:
     return shlex.split(os.environ.get("DUCK_ENV_CFLAGS", "-O3"))
+
+
+def _build_command(source: Path, output: Path, library: Path) -> list[str]:
+    include = library.parent / "include"
+    return [
+        *_compiler(), *_optimization_flags(), "-std=gnu11", "-fPIC", "-shared", f"-I{include}",
+        str(source), "-o", str(output), str(library), f"-Wl,-rpath,{library.parent}",
+        "-lpthread", "-lm",
+    ]
+
+
+def _build_key(library: Path) -> str:
+    """Hash of everything the built file depends on: source, MuJoCo, platform, the full
+    compiler command and version (and the CPU model when tuning for it)."""
+    key = hashlib.sha256(SOURCE.read_bytes())
+    key.update(f"{mujoco.__version__}|{platform.machine()}|{sys.platform}|".encode())
+    key.update(shlex.join(_build_command(Path("src"), Path("out"), library)).encode())
+    try:
+        version = subprocess.run([*_compiler(), "--version"], capture_output=True, text=True,
+                                 timeout=30).stdout.splitlines()[:1]
+    except (OSError, subprocess.TimeoutExpired):
+        version = []  # the build will say why
+    key.update("|".join(version).encode())
+    if any("native" in flag for flag in _optimization_flags()):
+        key.update(_cpu_model().encode())
+    return key.hexdigest()[:16]
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(("model name", "flags")):
+                return line
+    except OSError:
+        pass
+    return platform.processor()
 
 
 def _build(target: Path) -> None:
@@ -154,11 +200,7 @@ def _build(target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         scratch = Path(tmp) / target.name
-        command = [
-            *_compiler(), *_optimization_flags(), "-std=gnu11", "-fPIC", "-shared", f"-I{include}",
-            str(SOURCE), "-o", str(scratch), str(library), f"-Wl,-rpath,{library.parent}",
-            "-lpthread", "-lm",
-        ]
+        command = _build_command(SOURCE, scratch, library)
         try:
             result = subprocess.run(command, capture_output=True, text=True, timeout=120)
         except (OSError, subprocess.TimeoutExpired) as error:
@@ -189,6 +231,9 @@ def load_library() -> ctypes.CDLL:
     except KernelUnavailable as error:
         _first_failure = str(error)
         raise
+    except OSError as error:  # e.g. an unwritable cache folder
+        _first_failure = f"cannot build the kernel in {cache_dir()}: {error}"
+        raise KernelUnavailable(_first_failure) from None
 
 
 def _cache_clear() -> None:
@@ -202,11 +247,8 @@ load_library.cache_clear = _cache_clear
 
 @functools.cache
 def _load_library() -> ctypes.CDLL:
-    key = hashlib.sha256(SOURCE.read_bytes())
-    key.update(f"{mujoco.__version__}|{platform.machine()}|{sys.platform}|".encode())
-    key.update(shlex.join(_compiler() + _optimization_flags()).encode())
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    target = cache_dir() / f"duck_kernel-{key.hexdigest()[:16]}{suffix}"
+    target = cache_dir() / f"duck_kernel-{_build_key(_mujoco_library())}{suffix}"
     if not target.exists():
         _build(target)
     try:
@@ -217,6 +259,13 @@ def _load_library() -> ctypes.CDLL:
         raise KernelUnavailable(
             f"kernel built for MuJoCo {lib.duck_mujoco_version()}, running "
             f"{mujoco.mj_version()}; delete {target}")
+    for name, struct in (("tables", _Tables), ("outputs", _Outputs)):
+        size = getattr(lib, f"duck_sizeof_{name}")()
+        if size != ctypes.sizeof(struct):
+            raise KernelUnavailable(f"duck_{name} is {size} bytes in C but "
+                                    f"{ctypes.sizeof(struct)} in kernel.py; rebuild")
+    if lib.duck_error_size() != ERROR_SIZE:
+        raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and kernel.py")
     lib.duck_advance.restype = ctypes.c_int
     lib.duck_advance.argtypes = [
         ctypes.POINTER(_Tables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), _int_p,
@@ -228,5 +277,6 @@ def _load_library() -> ctypes.CDLL:
 
 def pointer(array: np.ndarray, kind=_double_p):
     """ctypes pointer to a C-contiguous array (the array must outlive its use)."""
-    assert array.flags.c_contiguous
+    if not array.flags.c_contiguous:
+        raise ValueError("the kernel needs C-contiguous arrays")
     return array.ctypes.data_as(kind)

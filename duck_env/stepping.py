@@ -17,6 +17,7 @@ thread count, so N simulations reproduce N single ones bit for bit on either.
 
 from __future__ import annotations
 
+import copy
 import ctypes
 from dataclasses import dataclass, fields
 
@@ -30,6 +31,8 @@ from duck_env.model import ModelIndex
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up.
 DIVERGENCE_SPEED = 1e3
+# StepOutputs.diverged values besides 0: the state went insane, or MuJoCo raised (C only)
+DIVERGED, MUJOCO_ERROR = 1, 2
 
 
 def velocities_sane(qvel: np.ndarray) -> bool:
@@ -79,6 +82,7 @@ class StepOutputs:
     stop: np.ndarray  # (N, 4) stop torques, :func:`stop_slots` order (N·m)
     fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
     hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
+    error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim (C)
 
     @classmethod
     def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:
@@ -88,9 +92,9 @@ class StepOutputs:
             "added_mass_bias": (nb, 6), "power_sum": (2,), "completed": (), "diverged": (),
             "time": (), "qpos": (model.nq,), "qvel": (model.nv,), "qacc": (model.nv,),
             "xpos": (model.nbody, 3), "xmat": (model.nbody, 9), "stop": (4,),
-            "fin_force": (2,), "hull_drag": (),
+            "fin_force": (2,), "hull_drag": (), "error": (kernel.ERROR_SIZE,),
         }
-        dtypes = {"completed": np.int32, "diverged": np.uint8}
+        dtypes = {"completed": np.int32, "diverged": np.uint8, "error": np.uint8}
         return cls(**{name: np.zeros((n,) + shape, dtype=dtypes.get(name, np.float64))
                       for name, shape in shapes.items()})
 
@@ -105,7 +109,8 @@ class Stepper:
     """Advances simulations ``datas`` (``MjData`` of ``model``) and records ``outputs``.
 
     Args: ``model``, its ``index`` and hydro ``tables``, the ``datas`` (row i of the
-    outputs is ``datas[i]``) and ``num_threads`` (used by the compiled kernel).
+    outputs is ``datas[i]``) and ``num_threads`` (used by the compiled kernel). A stepper
+    is not thread-safe: call it from one Python thread at a time.
     """
 
     backend = ""
@@ -130,6 +135,8 @@ class Stepper:
         if ids.size and (ids.min() < 0 or ids.max() >= len(self.datas)):
             raise IndexError(f"simulation ids must be in [0, {len(self.datas) - 1}], got "
                              f"{ids[(ids < 0) | (ids >= len(self.datas))][:5].tolist()}")
+        if np.unique(ids).size != ids.size:  # two threads would step one MjData
+            raise ValueError(f"simulation ids must be distinct, got {ids.tolist()}")
         return ids
 
 
@@ -252,7 +259,7 @@ class CompiledStepper(Stepper):
         int_p = ctypes.POINTER(ctypes.c_int)
         self._tables = kernel._Tables(
             nbody=tables.num_bodies, npoint=len(tables.point_body), nbuoy=len(tables.buoy_body),
-            nv=model.nv, npower=2, ntendon=model.ntendon, nslot=4, nthrust=4,
+            nv=model.nv, npower=2, nslot=4, nthrust=4,
             hull_row=int(np.searchsorted(tables.body_ids, index.hull_body)),
             hull_body=int(index.hull_body), max_speed=DIVERGENCE_SPEED,
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
@@ -261,9 +268,14 @@ class CompiledStepper(Stepper):
         self._outputs = kernel._Outputs(**{
             f.name: kernel.pointer(getattr(out, f.name), {
                 "completed": int_p, "diverged": ctypes.POINTER(ctypes.c_ubyte),
+                "error": ctypes.POINTER(ctypes.c_char),
             }.get(f.name, kernel._double_p))
             for f in fields(out)
         })
+        pairs = tables.dof_mask[:, :, None] * tables.dof_mask[:, None, :] > 0
+        if (np.tril(np.any(pairs, axis=0)) & (arrays["m_address"] < 0)).any():
+            raise ValueError("two DoFs moving one hydro body share no entry of MuJoCo's "
+                             "sparse inertia; the kernel cannot add their added mass")
         self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
         self._all = np.arange(len(self.datas), dtype=np.int32)
         self._model = ctypes.c_void_p(model._address)
@@ -278,11 +290,27 @@ class CompiledStepper(Stepper):
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
             ctrl_p = kernel.pointer(ctrl)
+        flagged = self.outputs.diverged[ids] != 0  # stepped no further, raised before
         self._lib.duck_advance(
             ctypes.byref(self._tables), self._model, self._datas,
             kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
+        failed = ids[(self.outputs.diverged[ids] == MUJOCO_ERROR) & ~flagged]
+        if len(failed):
+            message = bytes(self.outputs.error[failed[0]]).split(b"\0")[0].decode(
+                errors="replace")
+            raise mujoco.FatalError(
+                f"MuJoCo raised in simulation(s) {failed.tolist()} (reset them to continue); "
+                f"simulation {failed[0]}: {message}")
+
+    def __deepcopy__(self, memo: dict) -> CompiledStepper:
+        # ctypes pointers do not copy: rebuild over the copied model and data
+        copied = type(self)(*(copy.deepcopy(x, memo) for x in (
+            self.model, self.index, self.tables, self.datas)), self.num_threads)
+        for field in fields(self.outputs):
+            getattr(copied.outputs, field.name)[...] = getattr(self.outputs, field.name)
+        return copied
 
 
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:

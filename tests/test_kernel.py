@@ -18,6 +18,7 @@ from dataclasses import fields
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from conftest import ENV_ID
@@ -504,3 +505,85 @@ def test_forked_child_steps_multithreaded_after_parent_pool_started():
     assert observations is not None, "the forked child hung (worker pool after fork?)"
     assert child.exitcode == 0
     assert np.array_equal(observations, parent)
+
+
+def _arena_that_overflows_when_stepping() -> tuple[int, int]:
+    """(spec.memory in bytes, substeps) at which the NumPy path's MuJoCo raises
+    'mj_stackAlloc: out of memory' while stepping against the stops (not at reset)."""
+    for memory in (5900, *range(5000, 8000, 100)):
+        try:
+            sim = DuckSim(spec_hook=lambda spec, m=memory: setattr(spec, "memory", m),
+                          backend="numpy")
+        except mujoco.FatalError:
+            continue  # too small even to reset
+        sim.data.ctrl[:] = [1.0, -1.0]
+        for substep in range(400):
+            try:
+                sim.step()
+            except mujoco.FatalError:
+                return memory, substep + 1
+    pytest.skip("no arena size makes this MuJoCo overflow while stepping")
+
+
+def test_mujoco_error_in_kernel_raises_instead_of_exiting():
+    """Error contract: a fatal MuJoCo error inside the kernel (an arena overflow) raises
+    mujoco.FatalError with MuJoCo's message instead of ending the process (MuJoCo's
+    default handler exits), flags the simulation so it is not stepped again until reset,
+    and leaves the Python bindings' own error handling intact."""
+    memory, substeps = _arena_that_overflows_when_stepping()
+    sim = DuckSim(spec_hook=lambda spec: setattr(spec, "memory", memory), backend="c")
+    sim.data.ctrl[:] = [1.0, -1.0]
+    with pytest.raises(mujoco.FatalError, match="out of memory"):
+        for _ in range(substeps):
+            sim.step()
+    assert sim.stepper.outputs.diverged[0] == 2
+    time = sim.data.time
+    with pytest.raises(SimulationDiverged):
+        sim.step()  # skipped: still flagged
+    assert sim.data.time == time
+    sim.reset()
+    assert sim.stepper.outputs.diverged[0] == 0
+    sim.step()
+    reference = DuckSim(spec_hook=lambda spec: setattr(spec, "memory", memory),
+                        backend="numpy")
+    reference.data.ctrl[:] = [1.0, -1.0]
+    with pytest.raises(mujoco.FatalError, match="out of memory"):
+        for _ in range(substeps):
+            reference.step()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_repeated_ids_raise(backend):
+    """Input contract: an id listed twice raises ValueError (two kernel threads would
+    otherwise step one MjData at once)."""
+    batch = BatchDuckSim(None, 2, num_threads=2, backend=backend)
+    with pytest.raises(ValueError, match="distinct"):
+        batch.advance(np.array([0, 1, 0, 1]), 1)
+
+
+def test_unwritable_cache_falls_back(monkeypatch, tmp_path, fresh_library):
+    """Fallback contract: a cache folder that cannot be created (a path under a regular
+    file) makes "auto" fall back to NumPy with the warning, not raise OSError."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(blocker / "cache"))
+    with pytest.warns(kernel.KernelFallbackWarning, match="cannot build"):
+        assert DuckSim(backend="auto").backend == "numpy"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_deepcopy_steps_independently(backend):
+    """Copy contract: copy.deepcopy of a DuckSim gives a simulation with its own data
+    that continues exactly like the original, without touching it."""
+    import copy
+
+    sim = DuckSim(backend=backend)
+    sim.data.ctrl[:] = [0.5, -0.5]
+    sim.advance(10)
+    twin = copy.deepcopy(sim)
+    assert twin.data is not sim.data and twin.backend == backend
+    twin.advance(10)
+    assert sim.data.time == pytest.approx(0.05) and twin.data.time == pytest.approx(0.1)
+    sim.advance(10)
+    assert np.array_equal(sim.data.qpos, twin.data.qpos)
+    assert np.array_equal(sim.stepper.outputs.drag, twin.stepper.outputs.drag)

@@ -1,6 +1,6 @@
 /* Compiled substep loop of duck_env: mj_step1 -> water loads -> mj_factorM -> mj_step2.
 
-   The same physics as duck_env.sim.hydrodynamic_loads (the NumPy reference), written
+   The same physics as duck_env.hydro.hydrodynamic_loads (the NumPy reference), written
    out per simulation so that N vehicles step without returning to Python between
    substeps, on a few POSIX threads. duck_env/kernel.py builds this file against the
    installed MuJoCo's headers and loads it with ctypes; the layouts of the structs below
@@ -11,7 +11,10 @@
    depend on the batch size or the thread count. */
 
 #include <math.h>
+#include <setjmp.h>
+#include <stdio.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,7 +39,6 @@ typedef struct {
   int npower;                /* shaft power: actuator_force[a] * qvel[dof] summed over substeps */
   const int* power_actuator;
   const int* power_dof;
-  int ntendon;
   const int* tendon_slot;    /* (ntendon,) slot of a stop tendon in the stop output, or -1 */
   int nslot;
   int nthrust;               /* fin bodies whose thrust is reported, */
@@ -66,7 +68,38 @@ typedef struct {
   double* fin_force;       /* (N, 2) drag + added-mass force on each fin pair along the hull
                               axis in the last substep (N); 0 if the call completed none */
   double* hull_drag;       /* (N,) drag on the hull along its axis in the last substep (N) */
+  char* error;             /* (N, ERROR_SIZE) MuJoCo's error message, if one stopped a sim */
 } duck_outputs;
+
+#define ERROR_SIZE 256
+#define DIVERGED 1
+#define MUJOCO_ERROR 2
+
+/* MuJoCo reports fatal errors (e.g. an arena overflow) through mju_user_error, whose
+   default prints and exits the process; the Python bindings catch them only around their
+   own calls. Inside the kernel the handler jumps back to the simulation that raised,
+   which is then flagged MUJOCO_ERROR with the message; elsewhere it defers to the
+   previous handler, or does what MuJoCo's default does. */
+static _Thread_local jmp_buf* error_jump = NULL;
+static _Thread_local char* error_text = NULL;
+static void (*previous_error)(const char*) = NULL;
+
+static void kernel_error(const char* message) {
+  if (error_jump) {
+    strncpy(error_text, message, ERROR_SIZE - 1);
+    error_text[ERROR_SIZE - 1] = 0;
+    longjmp(*error_jump, 1);
+  }
+  if (previous_error) previous_error(message);
+  fprintf(stderr, "ERROR: %s\n\nPress Enter to exit ...", message);
+  exit(EXIT_FAILURE);
+}
+
+static pthread_once_t error_once = PTHREAD_ONCE_INIT;
+static void install_error_handler(void) {
+  previous_error = mju_user_error;
+  mju_user_error = kernel_error;
+}
 
 /* v = Rᵀ a, i.e. world -> body axes with R = xmat (row-major, columns are body axes). */
 static void to_body(const double* R, const double* a, double* v) {
@@ -88,7 +121,7 @@ static void motion_to_body(const double* R, const double* arm, const double* m, 
   to_body(R, v, out + 3);
 }
 
-/* out += a · (row-major 6×6 M applied to x) */
+/* y = M x for a row-major 6×6 M */
 static void mat6_vec(const double* M, const double* x, double* y) {
   for (int i = 0; i < 6; i++) {
     double s = 0.0;
@@ -323,6 +356,14 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   out->completed[i] = 0;
   for (int s = 0; s < t->npower; s++) power_sum[s] = 0.0;
   if (ctrl) memcpy(d->ctrl, ctrl + (size_t)i * m->nu, m->nu * sizeof(double));
+  jmp_buf jump;
+  if (setjmp(jump)) {  /* MuJoCo raised: d is mid-step; the caller must reset it */
+    error_jump = NULL;
+    out->diverged[i] = MUJOCO_ERROR;
+    return;
+  }
+  error_jump = &jump;
+  error_text = out->error + (size_t)i * ERROR_SIZE;
   if (!out->diverged[i]) {
     for (int step = 0; step < nsub; step++) {
       mj_step1(m, d);
@@ -333,7 +374,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       }
       mj_step2(m, d);
       if (!state_is_sane(m, d, t->max_speed)) {
-        out->diverged[i] = 1;
+        out->diverged[i] = DIVERGED;
         break;
       }
       out->completed[i]++;
@@ -341,6 +382,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
         power_sum[s] += d->actuator_force[t->power_actuator[s]] * d->qvel[t->power_dof[s]];
     }
   }
+  error_jump = NULL;
   snapshot(t, m, d, out, i, hydrodynamics && out->completed[i] > 0 && !out->diverged[i]);
 }
 
@@ -400,17 +442,25 @@ static void pool_after_fork(void) {
 static void* pool_worker(void* arg) {
   const int w = (int)(long)arg;
   unsigned long seen = worker_seen[w];
+  int spin = 0;  /* after a job, spin a little for the next call before sleeping */
   for (;;) {
-    for (int spin = 0; spin < WORKER_SPINS && atomic_load(&pool.generation) == seen; spin++)
+    while (spin < WORKER_SPINS && atomic_load(&pool.generation) == seen) {
       cpu_relax();
+      spin++;
+    }
     if (atomic_load(&pool.generation) == seen) {
       pthread_mutex_lock(&pool.lock);
       while (atomic_load(&pool.generation) == seen) pthread_cond_wait(&pool.start, &pool.lock);
       pthread_mutex_unlock(&pool.lock);
     }
     seen = atomic_load(&pool.generation);
-    if (w + 1 < pool.njobs) run_chunk(&pool.chunks[w + 1]);
+    if (w + 1 >= pool.njobs) {  /* not needed by this call: back to sleep */
+      spin = WORKER_SPINS;
+      continue;
+    }
+    run_chunk(&pool.chunks[w + 1]);
     atomic_fetch_sub(&pool.pending, 1);
+    spin = 0;
   }
   return NULL;
 }
@@ -441,6 +491,7 @@ int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, c
                  const duck_outputs* out) {
   if (nthread > nids) nthread = nids;
   if (nthread > MAX_WORKERS + 1) nthread = MAX_WORKERS + 1;
+  pthread_once(&error_once, install_error_handler);
   if (nthread > 1) {
     pthread_once(&fork_once, register_fork_handler);
     if (pthread_mutex_trylock(&pool.call) != 0) nthread = 1;  /* another call has it */
@@ -459,16 +510,24 @@ int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, c
                              out};
   pool.chunks = chunks;
   pool.njobs = nthread;
-  atomic_store(&pool.pending, pool.nworkers);
+  atomic_store(&pool.pending, nthread - 1);  /* the workers with a chunk */
   pthread_mutex_lock(&pool.lock);  /* a worker going to sleep cannot miss the bump */
   atomic_fetch_add(&pool.generation, 1);
   pthread_cond_broadcast(&pool.start);
   pthread_mutex_unlock(&pool.lock);
   run_chunk(&chunks[0]);
-  while (atomic_load(&pool.pending) > 0) cpu_relax();
+  for (long spin = 0; atomic_load(&pool.pending) > 0; spin++) {
+    if (spin > 100000) sched_yield();  /* a worker was descheduled: let it run */
+    cpu_relax();
+  }
   pthread_mutex_unlock(&pool.call);
   return nthread;
 }
 
 /* MuJoCo version the kernel was compiled against (mj_version() at build time). */
 int duck_mujoco_version(void) { return mjVERSION_HEADER; }
+
+/* Sizes of the shared structs, so the ctypes mirrors can be checked at load time. */
+int duck_sizeof_tables(void) { return (int)sizeof(duck_tables); }
+int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
+int duck_error_size(void) { return ERROR_SIZE; }

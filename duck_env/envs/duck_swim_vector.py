@@ -170,10 +170,9 @@ class DuckSwimVectorEnv(VectorEnv):
                            self._include_position)
 
     def _info(self, power, forward, ctrl_cost, x_velocity) -> dict[str, Any]:
-        batch, ix, n, out = self.batch, self.batch.index, self.num_envs, self.batch.outputs
-        # a sub-env reset this step has no substep since: its forces read 0
-        fin_force = np.where(batch.hydro_fresh[:, None], out.fin_force, 0.0)
-        hull_drag = np.where(batch.hydro_fresh, out.hull_drag, 0.0)
+        ix, n, out = self.batch.index, self.num_envs, self.batch.outputs
+        # 0 for a sub-env reset this step (no substep since) or diverged: the stepper's rule
+        fin_force, hull_drag = out.fin_force.copy(), out.hull_drag.copy()
         bar, buffer = out.stop[:, 0:2].copy(), out.stop[:, 2:4].copy()
         info = {
             "time": out.time.copy(),
