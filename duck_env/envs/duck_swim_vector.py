@@ -11,7 +11,9 @@ draws); Gymnasium 1.x next-step autoreset; ``info`` in Gymnasium's vector form.
 
 from __future__ import annotations
 
+import math
 import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -211,8 +213,16 @@ def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
 
 
 def available_cpus() -> int:
-    """CPUs this process may run on."""
+    """CPUs this process may use: its affinity mask, capped by a cgroup v2 CPU quota
+    (containers often limit CPU time without hiding the cores)."""
     try:
-        return len(os.sched_getaffinity(0))
+        count = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+        count = os.cpu_count() or 1
+    try:
+        quota, period = Path("/sys/fs/cgroup/cpu.max").read_text().split()[:2]
+        if quota != "max":
+            count = min(count, max(1, math.ceil(int(quota) / int(period))))
+    except (OSError, ValueError):
+        pass
+    return count
