@@ -290,13 +290,15 @@ class CompiledStepper(Stepper):
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
             ctrl_p = kernel.pointer(ctrl)
-        flagged = self.outputs.diverged[ids] != 0  # stepped no further, raised before
+        flagged = self.outputs.diverged.copy()  # stepped no further: raised before, if at all
         self._lib.duck_advance(
             ctypes.byref(self._tables), self._model, self._datas,
             kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
-        failed = ids[(self.outputs.diverged[ids] == MUJOCO_ERROR) & ~flagged]
+        if not self.outputs.diverged.any():
+            return
+        failed = ids[(self.outputs.diverged[ids] == MUJOCO_ERROR) & (flagged[ids] == 0)]
         if len(failed):
             message = bytes(self.outputs.error[failed[0]]).split(b"\0")[0].decode(
                 errors="replace")
