@@ -192,7 +192,8 @@ class NumpyStepper(Stepper):
         if state is not None and active:
             self._store(state, slice(None), active)
         for i in ids:
-            self._snapshot(i, hydrodynamics and out.completed[i] > 0 and not out.diverged[i])
+            moved = out.completed[i] > 0 and not out.diverged[i]
+            self._snapshot(i, hydrodynamics and moved, moved)
 
     def _apply_loads(self, datas: list[mujoco.MjData]) -> HydroState:
         model, bodies, roots = self.model, self._bodies, self._roots
@@ -218,17 +219,22 @@ class NumpyStepper(Stepper):
         out.buoyancy[ids] = state.buoyancy[rows]
         out.added_mass_bias[ids] = state.added_mass_bias[rows]
 
-    def _snapshot(self, i: int, fresh: bool) -> None:
+    def _snapshot(self, i: int, fresh: bool, moved: bool) -> None:
+        """Record simulation ``i``; as the kernel's ``snapshot``, refresh the body poses
+        of a simulation that moved once the forces are read off (mj_step2 leaves those
+        the last substep started from)."""
         out, data = self.outputs, self.datas[i]
         out.time[i] = data.time
         out.qpos[i], out.qvel[i], out.qacc[i] = data.qpos, data.qvel, data.qacc
-        out.xpos[i], out.xmat[i] = data.xpos, data.xmat
         out.stop[i] = stop_torques(self.model, self.index, data)
         out.fin_force[i], out.hull_drag[i] = 0.0, 0.0
         if fresh:
             state = out.hydro_state(i)
             out.fin_force[i] = fin_thrust(self.tables, self.index, data.xmat, data.qacc, state)
             out.hull_drag[i] = hull_axial_drag(self.tables, self.index, state)
+        if moved:
+            mujoco.mj_kinematics(self.model, data)
+        out.xpos[i], out.xmat[i] = data.xpos, data.xmat
 
 
 class CompiledStepper(Stepper):

@@ -321,15 +321,17 @@ static void read_forces(const duck_tables* t, const mjData* d, const double* jac
   *hull_drag = drag[6 * t->hull_row + 3];
 }
 
-/* Copy the fields the envs read into row i of the outputs. */
-static void snapshot(const duck_tables* t, const mjModel* m, const mjData* d,
-                     const duck_outputs* out, int i, int fresh) {
+/* Copy the fields the envs read into row i of the outputs. `fresh`: the call completed a
+   substep with water loads and the state is sane; `moved`: it completed a substep. After
+   mj_step2 the body poses are those the last substep started from, so a sim that moved
+   gets mj_kinematics first (after the forces are read off in the poses they belong to):
+   observations and info then describe the state reached. */
+static void snapshot(const duck_tables* t, const mjModel* m, mjData* d,
+                     const duck_outputs* out, int i, int fresh, int moved) {
   out->time[i] = d->time;
   memcpy(out->qpos + (size_t)i * m->nq, d->qpos, m->nq * sizeof(double));
   memcpy(out->qvel + (size_t)i * m->nv, d->qvel, m->nv * sizeof(double));
   memcpy(out->qacc + (size_t)i * m->nv, d->qacc, m->nv * sizeof(double));
-  memcpy(out->xpos + (size_t)i * 3 * m->nbody, d->xpos, 3 * m->nbody * sizeof(double));
-  memcpy(out->xmat + (size_t)i * 9 * m->nbody, d->xmat, 9 * m->nbody * sizeof(double));
   double* stop = out->stop + (size_t)i * t->nslot;
   for (int s = 0; s < t->nslot; s++) stop[s] = 0.0;
   for (int e = 0; e < d->nefc; e++) {
@@ -346,6 +348,9 @@ static void snapshot(const duck_tables* t, const mjModel* m, const mjData* d,
     out->fin_force[2 * (size_t)i] = out->fin_force[2 * (size_t)i + 1] = 0.0;
     out->hull_drag[i] = 0.0;
   }
+  if (moved) mj_kinematics(m, d);
+  memcpy(out->xpos + (size_t)i * 3 * m->nbody, d->xpos, 3 * m->nbody * sizeof(double));
+  memcpy(out->xmat + (size_t)i * 9 * m->nbody, d->xmat, 9 * m->nbody * sizeof(double));
 }
 
 static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i, int nsub,
@@ -383,7 +388,8 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
     }
   }
   error_jump = NULL;
-  snapshot(t, m, d, out, i, hydrodynamics && out->completed[i] > 0 && !out->diverged[i]);
+  const int moved = out->completed[i] > 0 && !out->diverged[i];
+  snapshot(t, m, d, out, i, hydrodynamics && moved, moved);
 }
 
 typedef struct {

@@ -127,7 +127,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     | 16-17 | fin opening velocity, left and right               | rad/s |
 
     On the bollard rig (``config.hull_fixed=True``) the hull entries are the constant
-    rest values.
+    rest values. Observation and ``info`` describe the state the step reached: after the
+    last substep the body poses are recomputed (``mj_kinematics``), which ``mj_step``
+    alone leaves one substep behind.
 
     ## Rewards
     ``reward = forward_reward - ctrl_cost`` with ``forward_reward =
