@@ -6,7 +6,7 @@ Defaults (see ``agents/training.py``) follow rl-baselines3-zoo's PPO Swimmer set
 defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
 
     duck-train                                         # 1 M PPO steps, the defaults
-    DUCK_ENV_BACKEND=numpy duck-train                  # the committed policy's command
+    DUCK_ENV_BACKEND=numpy duck-train                  # on the NumPy reference path
     duck-train --total-timesteps 100000 --hp learning_rate=3e-4 --hp n_epochs=5
     duck-train --algo sac --total-timesteps 200000
     duck-train --env ctrl_cost_weight=0.01 --env config.mechanism.torque_limit=1.5
