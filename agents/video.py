@@ -56,8 +56,8 @@ class FrameGrabber:
         self._next_time = 0.0
 
     def __call__(self, sim: DuckSim) -> None:
-        # Stored state is the end of the substep; xpos (used for drawing) lags by one
-        # substep (5 ms), invisible, and recomputing it would disturb the diagnostics.
+        # The stepper refreshed the body poses after the substep; the com-based camera
+        # target (subtree_com) still lags by one substep (5 ms), which is invisible.
         if sim.data.time + 1e-9 < self._next_time:
             return
         self._next_time += 1.0 / self.fps

@@ -153,27 +153,26 @@ def _optimization_flags() -> list[str]:
     return shlex.split(os.environ.get("DUCK_ENV_CFLAGS", "-O3"))
 
 
+_FIXED_FLAGS = ("-std=gnu11", "-fPIC", "-shared")
+
+
 def _build_command(source: Path, output: Path, library: Path) -> list[str]:
     include = library.parent / "include"
     return [
-        *_compiler(), *_optimization_flags(), "-std=gnu11", "-fPIC", "-shared", f"-I{include}",
-        str(source), "-o", str(output), str(library), f"-Wl,-rpath,{library.parent}",
-        "-lpthread", "-lm",
+        *_compiler(), *_optimization_flags(), *_FIXED_FLAGS, f"-I{include}", str(source),
+        "-o", str(output), str(library), f"-Wl,-rpath,{library.parent}", "-lpthread", "-lm",
     ]
 
 
 def _build_key(library: Path) -> str:
-    """Hash of everything the built file depends on: source, MuJoCo, platform, the full
-    compiler command and version (and the CPU model when tuning for it)."""
+    """Hash of what the built file depends on: source, MuJoCo, platform, the compiler as
+    configured (``$CC`` or Python's; not resolved, so a cached kernel loads even where no
+    compiler is installed) and the flags (and the CPU model when tuning for it)."""
     key = hashlib.sha256(SOURCE.read_bytes())
     key.update(f"{mujoco.__version__}|{platform.machine()}|{sys.platform}|".encode())
-    key.update(shlex.join(_build_command(Path("src"), Path("out"), library)).encode())
-    try:
-        version = subprocess.run([*_compiler(), "--version"], capture_output=True, text=True,
-                                 timeout=30).stdout.splitlines()[:1]
-    except (OSError, subprocess.TimeoutExpired):
-        version = []  # the build will say why
-    key.update("|".join(version).encode())
+    configured = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    flags = shlex.join([*_optimization_flags(), *_FIXED_FLAGS])
+    key.update(f"{configured}|{flags}|{library.parent}|{library.name}".encode())
     if any("native" in flag for flag in _optimization_flags()):
         key.update(_cpu_model().encode())
     return key.hexdigest()[:16]

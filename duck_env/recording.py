@@ -111,7 +111,7 @@ class SubstepRecorder:
         t = float(data.time)
         rows["time"].append(t)
         # The free joint's linear qpos/qvel/qacc are world-frame, at the hull origin (= its
-        # centre of mass); data.xpos would still be the start of the substep.
+        # centre of mass), so the position needs no kinematics.
         if ix.hull_free:
             qpos_adr, dof_adr = _free_joint_address(sim)
             rows["x"].append(data.qpos[qpos_adr])

@@ -116,10 +116,13 @@ class Stepper:
     backend = ""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
-                 datas: list[mujoco.MjData], num_threads: int = 1):
+                 datas: list[mujoco.MjData], num_threads: int = 1,
+                 outputs: StepOutputs | None = None):
         self.model, self.index, self.tables, self.datas = model, index, tables, datas
         self.num_threads = int(num_threads)
-        self.outputs = StepOutputs.allocate(model, tables, len(datas))
+        if outputs is None:
+            outputs = StepOutputs.allocate(model, tables, len(datas))
+        self.outputs = outputs
 
     def advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None = None,
                 hydrodynamics: bool = True) -> None:
@@ -131,6 +134,8 @@ class Stepper:
         """``ids`` as int32, or ``IndexError`` naming the allowed range (C would crash)."""
         if ids is None:
             return None
+        if not np.issubdtype(np.asarray(ids).dtype, np.integer):
+            raise TypeError(f"simulation ids must be integers, got {np.asarray(ids).dtype}")
         ids = np.ascontiguousarray(ids, dtype=np.int32).reshape(-1)
         if ids.size and (ids.min() < 0 or ids.max() >= len(self.datas)):
             raise IndexError(f"simulation ids must be in [0, {len(self.datas) - 1}], got "
@@ -296,15 +301,17 @@ class CompiledStepper(Stepper):
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
             ctrl_p = kernel.pointer(ctrl)
-        flagged = self.outputs.diverged.copy()  # stepped no further: raised before, if at all
+        diverged = self.outputs.diverged
+        flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
         self._lib.duck_advance(
             ctypes.byref(self._tables), self._model, self._datas,
             kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
-        if not self.outputs.diverged.any():
+        if not diverged.any():
             return
-        failed = ids[(self.outputs.diverged[ids] == MUJOCO_ERROR) & (flagged[ids] == 0)]
+        new = (diverged[ids] == MUJOCO_ERROR) & (True if flagged is None else flagged[ids] == 0)
+        failed = ids[new]
         if len(failed):
             message = bytes(self.outputs.error[failed[0]]).split(b"\0")[0].decode(
                 errors="replace")
@@ -313,11 +320,12 @@ class CompiledStepper(Stepper):
                 f"simulation {failed[0]}: {message}")
 
     def __deepcopy__(self, memo: dict) -> CompiledStepper:
-        # ctypes pointers do not copy: rebuild over the copied model and data
+        # ctypes pointers do not copy: rebuild over the copied model, data and records
+        # (through memo, so an owner's references to them get the same copies)
         copied = type(self)(*(copy.deepcopy(x, memo) for x in (
-            self.model, self.index, self.tables, self.datas)), self.num_threads)
-        for field in fields(self.outputs):
-            getattr(copied.outputs, field.name)[...] = getattr(self.outputs, field.name)
+            self.model, self.index, self.tables, self.datas)), self.num_threads,
+            outputs=copy.deepcopy(self.outputs, memo))
+        memo[id(self)] = copied
         return copied
 
 

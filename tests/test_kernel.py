@@ -587,3 +587,50 @@ def test_deepcopy_steps_independently(backend):
     sim.advance(10)
     assert np.array_equal(sim.data.qpos, twin.data.qpos)
     assert np.array_equal(sim.stepper.outputs.drag, twin.stepper.outputs.drag)
+
+
+def test_cached_kernel_loads_without_a_compiler(monkeypatch, tmp_path, fresh_library):
+    """Cache contract: once built, the kernel loads from the cache even where no compiler
+    can be found (the key does not ask the compiler anything)."""
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path))
+    kernel.load_library()
+    assert len(list(tmp_path.glob("duck_kernel-*"))) == 1
+    kernel.load_library.cache_clear()
+    monkeypatch.setenv("PATH", str(tmp_path / "no-such-dir"))
+    assert kernel.resolve_backend("c") == "c"
+
+
+def test_deepcopy_of_a_batch_keeps_its_records_attached():
+    """Copy contract: a deep-copied BatchDuckSim (C) reads the records its own stepper
+    writes, so the copy's outputs advance with it."""
+    import copy
+
+    batch = BatchDuckSim(None, 2, num_threads=2, backend="c")
+    batch.advance(None, 5)
+    twin = copy.deepcopy(batch)
+    assert twin.outputs is twin.stepper.outputs
+    twin.advance(None, 5)
+    assert twin.outputs.time.tolist() == pytest.approx([0.05, 0.05])
+    assert batch.outputs.time.tolist() == pytest.approx([0.025, 0.025])
+
+
+def test_pool_runs_each_chunk_once_when_thread_counts_alternate(monkeypatch, tmp_path,
+                                                                fresh_library):
+    """Threading contract: calls that alternate between 2 and 4 threads over one pool of
+    7 workers (workers idle in one call are needed in the next) advance every simulation
+    exactly once per substep, as a 1-thread batch does. The kernel is built with a 3-ms
+    pause after a worker reads the call ticket (DUCK_TEST_WORKER_DELAY_US), which makes
+    a worker that pairs one call's number with another's thread count run a chunk twice
+    (it did, before the ticket carried both)."""
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path))
+    monkeypatch.setenv("DUCK_ENV_CFLAGS", "-O2 -DDUCK_TEST_WORKER_DELAY_US=3000")
+    make = lambda k: BatchDuckSim(None, 8, num_threads=k, backend="c")  # noqa: E731
+    make(8).advance(None, 1)  # grow the pool to 7 workers
+    small, big, reference = make(2), make(4), make(1)
+    for _ in range(20):
+        small.advance(None, 1)
+        big.advance(None, 1)
+        reference.advance(None, 1)
+    for batch in (small, big):
+        assert np.array_equal(batch.outputs.time, reference.outputs.time)
+        assert np.array_equal(batch.outputs.qpos, reference.outputs.qpos)

@@ -13,6 +13,7 @@
 #include <math.h>
 #include <setjmp.h>
 #include <stdio.h>
+#include <unistd.h>
 #include <pthread.h>
 #include <sched.h>
 #include <stdatomic.h>
@@ -362,8 +363,11 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   for (int s = 0; s < t->npower; s++) power_sum[s] = 0.0;
   if (ctrl) memcpy(d->ctrl, ctrl + (size_t)i * m->nu, m->nu * sizeof(double));
   jmp_buf jump;
+  jmp_buf* const outer_jump = error_jump;
+  char* const outer_text = error_text;
   if (setjmp(jump)) {  /* MuJoCo raised: d is mid-step; the caller must reset it */
-    error_jump = NULL;
+    error_jump = outer_jump;
+    error_text = outer_text;
     out->diverged[i] = MUJOCO_ERROR;
     return;
   }
@@ -387,9 +391,10 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
         power_sum[s] += d->actuator_force[t->power_actuator[s]] * d->qvel[t->power_dof[s]];
     }
   }
-  error_jump = NULL;
   const int moved = out->completed[i] > 0 && !out->diverged[i];
   snapshot(t, m, d, out, i, hydrodynamics && moved, moved);
+  error_jump = outer_jump;
+  error_text = outer_text;
 }
 
 typedef struct {
@@ -430,13 +435,15 @@ static struct {
   pthread_mutex_t lock;             /* with `start`, lets idle workers sleep */
   pthread_cond_t start;
   int nworkers;
-  _Atomic unsigned long generation; /* bumped once per call */
+  /* One word per call, (call number << 8) | threads of the call, published after
+     `chunks`: a worker reads both from a single load, so it can never pair one call's
+     number with another's thread count. */
+  _Atomic unsigned long long ticket;
   _Atomic int pending;              /* workers still busy with this call */
-  const duck_chunk* chunks;         /* chunk w + 1 is worker w's */
-  int njobs;
+  const duck_chunk* chunks;         /* chunk w + 1 is worker w's; stable until pending = 0 */
 } pool = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER,
-          0, 0, 0, NULL, 0};
-static unsigned long worker_seen[MAX_WORKERS];  /* generation at each worker's start */
+          0, 0, 0, NULL};
+static unsigned long long worker_seen[MAX_WORKERS];  /* call word at each worker's start */
 
 static void pool_after_fork(void) {
   pthread_mutex_init(&pool.call, NULL);
@@ -447,23 +454,27 @@ static void pool_after_fork(void) {
 
 static void* pool_worker(void* arg) {
   const int w = (int)(long)arg;
-  unsigned long seen = worker_seen[w];
+  unsigned long long seen = worker_seen[w];
   int spin = 0;  /* after a job, spin a little for the next call before sleeping */
   for (;;) {
-    while (spin < WORKER_SPINS && atomic_load(&pool.generation) == seen) {
+    while (spin < WORKER_SPINS && atomic_load(&pool.ticket) == seen) {
       cpu_relax();
       spin++;
     }
-    if (atomic_load(&pool.generation) == seen) {
+    if (atomic_load(&pool.ticket) == seen) {
       pthread_mutex_lock(&pool.lock);
-      while (atomic_load(&pool.generation) == seen) pthread_cond_wait(&pool.start, &pool.lock);
+      while (atomic_load(&pool.ticket) == seen) pthread_cond_wait(&pool.start, &pool.lock);
       pthread_mutex_unlock(&pool.lock);
     }
-    seen = atomic_load(&pool.generation);
-    if (w + 1 >= pool.njobs) {  /* not needed by this call: back to sleep */
+    seen = atomic_load(&pool.ticket);
+#ifdef DUCK_TEST_WORKER_DELAY_US  /* tests only: widen the window after the load */
+    if (w >= 2) usleep(DUCK_TEST_WORKER_DELAY_US);
+#endif
+    if (w + 1 >= (int)(seen & 0xff)) {  /* not needed by this call: back to sleep */
       spin = WORKER_SPINS;
       continue;
     }
+    /* needed: the call cannot finish, nor `chunks` change, before the decrement below */
     run_chunk(&pool.chunks[w + 1]);
     atomic_fetch_sub(&pool.pending, 1);
     spin = 0;
@@ -476,7 +487,7 @@ static int pool_reserve(int n) {
   if (n > MAX_WORKERS) n = MAX_WORKERS;
   while (pool.nworkers < n) {
     pthread_t thread;
-    worker_seen[pool.nworkers] = atomic_load(&pool.generation);
+    worker_seen[pool.nworkers] = atomic_load(&pool.ticket);
     if (pthread_create(&thread, NULL, pool_worker, (void*)(long)pool.nworkers) != 0) break;
     pthread_detach(thread);
     pool.nworkers++;
@@ -515,10 +526,10 @@ int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, c
                              (int)((long)nids * (w + 1) / nthread), nsub, hydrodynamics, ctrl,
                              out};
   pool.chunks = chunks;
-  pool.njobs = nthread;
   atomic_store(&pool.pending, nthread - 1);  /* the workers with a chunk */
-  pthread_mutex_lock(&pool.lock);  /* a worker going to sleep cannot miss the bump */
-  atomic_fetch_add(&pool.generation, 1);
+  pthread_mutex_lock(&pool.lock);  /* a worker going to sleep cannot miss the new call */
+  const unsigned long long number = (atomic_load(&pool.ticket) >> 8) + 1;
+  atomic_store(&pool.ticket, (number << 8) | (unsigned long long)nthread);
   pthread_cond_broadcast(&pool.start);
   pthread_mutex_unlock(&pool.lock);
   run_chunk(&chunks[0]);
