@@ -136,3 +136,21 @@ def test_sb3_ppo_learns_on_adapter():
     assert model.num_timesteps == 2048
     actions, _ = model.predict(env.reset(), deterministic=True)
     assert actions.shape == (4, 2) and np.isfinite(actions).all()
+
+
+def test_cgroup_quotas_cap_the_default_thread_count(tmp_path):
+    """Resource contract: the cgroup v2 CPU quotas on the path from the process's cgroup
+    to the root are all read ("max" is no limit), so a container's 1.5-CPU quota caps
+    the default thread count, not the host's core count."""
+    from duck_env.envs.duck_swim_vector import _cgroup_cpu_quotas
+
+    root = tmp_path / "cgroup"
+    leaf = root / "kubepods" / "pod1"
+    leaf.mkdir(parents=True)
+    (root / "cpu.max").write_text("max 100000\n")
+    (root / "kubepods" / "cpu.max").write_text("400000 100000\n")
+    (leaf / "cpu.max").write_text("150000 100000\n")
+    membership = tmp_path / "cgroup_membership"
+    membership.write_text("1:cpu:/\n0::/kubepods/pod1\n")
+    quotas = _cgroup_cpu_quotas(root, membership)
+    assert sorted(quotas) == [1.5, 4.0]  # available_cpus takes ceil(min) = 2
