@@ -140,7 +140,8 @@ class Stepper:
         if ids.size and (ids.min() < 0 or ids.max() >= len(self.datas)):
             raise IndexError(f"simulation ids must be in [0, {len(self.datas) - 1}], got "
                              f"{ids[(ids < 0) | (ids >= len(self.datas))][:5].tolist()}")
-        if np.unique(ids).size != ids.size:  # two threads would step one MjData
+        ordered = np.sort(ids)
+        if (ordered[1:] == ordered[:-1]).any():  # two threads would step one MjData
             raise ValueError(f"simulation ids must be distinct, got {ids.tolist()}")
         return ids
 
@@ -289,11 +290,15 @@ class CompiledStepper(Stepper):
                              "sparse inertia; the kernel cannot add their added mass")
         self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
         self._all = np.arange(len(self.datas), dtype=np.int32)
+        self._all_p = kernel.pointer(self._all, ctypes.POINTER(ctypes.c_int))
         self._model = ctypes.c_void_p(model._address)
 
     def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
         ids = self._checked_ids(ids)
-        ids = self._all if ids is None else ids
+        if ids is None:
+            ids, ids_p = self._all, self._all_p
+        else:
+            ids_p = kernel.pointer(ids, ctypes.POINTER(ctypes.c_int))
         ctrl_p = None
         if ctrl is not None:
             ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
@@ -305,7 +310,7 @@ class CompiledStepper(Stepper):
         flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
         self._lib.duck_advance(
             ctypes.byref(self._tables), self._model, self._datas,
-            kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), int(nsub),
+            ids_p, len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
         if not diverged.any():

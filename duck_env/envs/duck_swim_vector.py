@@ -145,7 +145,8 @@ class DuckSwimVectorEnv(VectorEnv):
             self._reset_one(i)
         running = np.flatnonzero(~self._autoreset)
         x_before = out.xpos[:, ix.hull_body, 0].copy()
-        batch.advance(running, self.frame_skip, actions)
+        batch.advance(None if len(running) == self.num_envs else running, self.frame_skip,
+                      actions)
         power = out.power_sum / np.maximum(out.completed, 1)[:, None]
         obs = self._observe()
         diverged = out.diverged.astype(bool)
