@@ -36,8 +36,10 @@ def observation(
     if index.hull_free:
         quat = qpos[..., 3:7]
         rot = xmat[..., index.hull_body, :].reshape(lead + (3, 3))
-        # free-joint linear velocity is in world axes, angular velocity in the body frame
-        lin_vel = (qvel[..., None, 0:3] @ rot)[..., 0, :]
+        # free-joint linear velocity is in world axes, angular velocity in the body frame;
+        # Rᵀv as a ufunc sum: a batched matmul would call BLAS, whose threads then spin
+        # against the kernel's for the two cores
+        lin_vel = (qvel[..., 0:3, None] * rot).sum(axis=-2)
         ang_vel = qvel[..., 3:6]
     else:
         quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), lead + (4,))
