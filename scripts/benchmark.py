@@ -195,7 +195,8 @@ def markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--steps", type=int, default=3000, help="env steps per round")
+    parser.add_argument("--steps", type=int, default=12000,
+                        help="env steps per round (shorter rounds are noisier)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--vector", type=int, nargs="*", default=None,
