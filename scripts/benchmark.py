@@ -13,7 +13,7 @@ SubprocVecEnv (at N = 2, two worker processes) and Swimmer-v5's SyncVectorEnv.
 ``--ppo-steps K`` adds PPO training frames/s (``duck-train`` defaults) on the native
 and dummy VecEnvs. ``--json``/``--markdown`` save the results.
 
-    python scripts/benchmark.py --vector 1 16 64 256 --ppo-steps 40960 \
+    python scripts/benchmark.py --repeats 5 --vector 1 2 16 64 256 --ppo-steps 40960 \
         --json results/benchmark.json --markdown results/benchmark.md
 """
 
