@@ -130,6 +130,21 @@ class Stepper:
         ones, and snapshot them; ``ctrl`` (N, nu), if given, sets their controls first."""
         raise NotImplementedError
 
+    def _raise_new_errors(self, ids: np.ndarray, flagged: np.ndarray | None) -> None:
+        """Raise ``mujoco.FatalError`` if MuJoCo raised in simulations ``ids`` in this call
+        (``flagged``: the flags before it)."""
+        diverged = self.outputs.diverged
+        new = diverged[ids] == MUJOCO_ERROR
+        if flagged is not None:
+            new &= flagged[ids] == 0
+        failed = ids[new]
+        if len(failed):
+            message = bytes(self.outputs.error[failed[0]]).split(b"\0")[0].decode(
+                errors="replace")
+            raise mujoco.FatalError(
+                f"MuJoCo raised in simulation(s) {failed.tolist()} (reset them to continue); "
+                f"simulation {failed[0]}: {message}")
+
     def _checked_ids(self, ids) -> np.ndarray | None:
         """``ids`` as int32, or ``IndexError`` naming the allowed range (C would crash)."""
         if ids is None:
@@ -160,34 +175,37 @@ class NumpyStepper(Stepper):
         self._bodies, self._roots = _as_slice(tables.body_ids), _as_slice(tables.root_ids)
 
     def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
-        model, out, datas_all = self.model, self.outputs, self.datas
+        out, datas_all = self.outputs, self.datas
         actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
         ids = self._checked_ids(ids)
         ids = range(len(datas_all)) if ids is None else ids.tolist()
         if ctrl is not None:
             for i in ids:
                 datas_all[i].ctrl[:] = ctrl[i]
+        flagged = out.diverged.copy()
         out.completed[ids] = 0
         out.power_sum[ids] = 0.0
         active = [i for i in ids if not out.diverged[i]]
         state = None
         for _ in range(nsub):
+            active = [i for i in active if self._guarded(i, mujoco.mj_step1)]
             if not active:
                 break
             datas = [datas_all[i] for i in active]
-            for data in datas:
-                mujoco.mj_step1(model, data)
             if hydrodynamics:
                 state = self._apply_loads(datas)
             survivors = []
-            for k, data in enumerate(datas):
-                mujoco.mj_step2(model, data)
+            for k, (i, data) in enumerate(zip(active, datas, strict=True)):
+                if not (self._guarded(i, mujoco.mj_factorM) if hydrodynamics else True):
+                    continue
+                if not self._guarded(i, mujoco.mj_step2):
+                    continue
                 if velocities_sane(data.qvel):
                     survivors.append(k)
                     continue
-                out.diverged[active[k]] = 1
+                out.diverged[i] = DIVERGED
                 if state is not None:
-                    self._store(state, [k], [active[k]])  # the state of its last substep
+                    self._store(state, [k], [i])  # the state of its last substep
             if len(survivors) < len(active):
                 state = None if state is None else _rows(state, survivors)
                 active = [active[k] for k in survivors]
@@ -198,8 +216,23 @@ class NumpyStepper(Stepper):
         if state is not None and active:
             self._store(state, slice(None), active)
         for i in ids:
-            moved = out.completed[i] > 0 and not out.diverged[i]
-            self._snapshot(i, hydrodynamics and moved, moved)
+            if out.diverged[i] != MUJOCO_ERROR:
+                moved = out.completed[i] > 0 and not out.diverged[i]
+                self._snapshot(i, hydrodynamics and moved, moved)
+        self._raise_new_errors(np.asarray(ids, dtype=np.intp), flagged)
+
+    def _guarded(self, i: int, function) -> bool:
+        """``function(model, datas[i])``; False, with simulation ``i`` flagged and the
+        message kept, if MuJoCo raised (as the kernel does)."""
+        try:
+            function(self.model, self.datas[i])
+        except mujoco.FatalError as error:
+            self.outputs.diverged[i] = MUJOCO_ERROR
+            message = str(error).encode()[: kernel.ERROR_SIZE - 1]
+            self.outputs.error[i] = 0
+            self.outputs.error[i, : len(message)] = np.frombuffer(message, dtype=np.uint8)
+            return False
+        return True
 
     def _apply_loads(self, datas: list[mujoco.MjData]) -> HydroState:
         model, bodies, roots = self.model, self._bodies, self._roots
@@ -214,8 +247,7 @@ class NumpyStepper(Stepper):
         m_add = inertia.reshape(len(datas), -1)[:, self._m_index]
         for k, data in enumerate(datas):
             data.qfrc_applied[:] = qfrc[k]
-            data.M[:] += m_add[k]
-            mujoco.mj_factorM(model, data)
+            data.M[:] += m_add[k]  # refactorized by the caller
         return state
 
     def _store(self, state: HydroState, rows, ids) -> None:
@@ -313,16 +345,8 @@ class CompiledStepper(Stepper):
             ids_p, len(ids), int(nsub),
             self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
         )
-        if not diverged.any():
-            return
-        new = (diverged[ids] == MUJOCO_ERROR) & (True if flagged is None else flagged[ids] == 0)
-        failed = ids[new]
-        if len(failed):
-            message = bytes(self.outputs.error[failed[0]]).split(b"\0")[0].decode(
-                errors="replace")
-            raise mujoco.FatalError(
-                f"MuJoCo raised in simulation(s) {failed.tolist()} (reset them to continue); "
-                f"simulation {failed[0]}: {message}")
+        if diverged.any():
+            self._raise_new_errors(ids, flagged)
 
     def __deepcopy__(self, memo: dict) -> CompiledStepper:
         # ctypes pointers do not copy: rebuild over the copied model, data and records

@@ -529,7 +529,8 @@ def test_mujoco_error_in_kernel_raises_instead_of_exiting():
     """Error contract: a fatal MuJoCo error inside the kernel (an arena overflow) raises
     mujoco.FatalError with MuJoCo's message instead of ending the process (MuJoCo's
     default handler exits), flags the simulation so it is not stepped again until reset,
-    and leaves the Python bindings' own error handling intact."""
+    and leaves the Python bindings' own error handling intact; the NumPy path flags and
+    raises the same way."""
     memory, substeps = _arena_that_overflows_when_stepping()
     sim = DuckSim(spec_hook=lambda spec: setattr(spec, "memory", memory), backend="c")
     sim.data.ctrl[:] = [1.0, -1.0]
@@ -550,6 +551,7 @@ def test_mujoco_error_in_kernel_raises_instead_of_exiting():
     with pytest.raises(mujoco.FatalError, match="out of memory"):
         for _ in range(substeps):
             reference.step()
+    assert reference.stepper.outputs.diverged[0] == 2  # same contract on NumPy
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
