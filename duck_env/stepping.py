@@ -149,9 +149,10 @@ class Stepper:
         """``ids`` as int32, or ``IndexError`` naming the allowed range (C would crash)."""
         if ids is None:
             return None
-        if not np.issubdtype(np.asarray(ids).dtype, np.integer):
-            raise TypeError(f"simulation ids must be integers, got {np.asarray(ids).dtype}")
-        ids = np.ascontiguousarray(ids, dtype=np.int32).reshape(-1)
+        given = np.asarray(ids)
+        if given.size and not np.issubdtype(given.dtype, np.integer):
+            raise TypeError(f"simulation ids must be integers, got {given.dtype}")
+        ids = np.ascontiguousarray(given, dtype=np.int32).reshape(-1)
         if ids.size and (ids.min() < 0 or ids.max() >= len(self.datas)):
             raise IndexError(f"simulation ids must be in [0, {len(self.datas) - 1}], got "
                              f"{ids[(ids < 0) | (ids >= len(self.datas))][:5].tolist()}")
