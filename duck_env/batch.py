@@ -16,7 +16,7 @@ import numpy as np
 
 from duck_env.config import DuckConfig
 from duck_env.hydro import HydroState
-from duck_env.sim import DuckSim, reset_data
+from duck_env.sim import DuckSim
 from duck_env.stepping import StepOutputs, make_stepper
 
 
@@ -49,7 +49,6 @@ class BatchDuckSim:
         self.stepper = make_stepper(self.model, self.index, self.tables, self.datas,
                                     int(num_threads), self._template.backend)
         self.outputs: StepOutputs = self.stepper.outputs
-        self.hydro_fresh = np.zeros(self.num_sims, dtype=bool)
         for i in range(self.num_sims):
             self.reset(i)
 
@@ -57,6 +56,12 @@ class BatchDuckSim:
     def backend(self) -> str:
         """``"c"`` or ``"numpy"``."""
         return self.stepper.backend
+
+    @property
+    def hydro_fresh(self) -> np.ndarray:
+        """Bool per simulation: a substep has run since its reset and it has not
+        diverged, so its hydrodynamic state in ``outputs`` is meaningful."""
+        return self.stepper.fresh
 
     @property
     def diverged(self) -> np.ndarray:
@@ -69,10 +74,7 @@ class BatchDuckSim:
 
     def reset(self, i: int, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None):
         """Reset simulation ``i`` as :meth:`DuckSim.reset` does."""
-        reset_data(self.model, self.datas[i], self.rest_qpos() if qpos is None else qpos, qvel)
-        self.outputs.diverged[i] = 0
-        self.hydro_fresh[i] = False
-        self.stepper.advance(np.array([i]), 0)
+        self.stepper.reset(i, self.rest_qpos() if qpos is None else qpos, qvel)
 
     def advance(self, ids: np.ndarray | None, substeps: int,
                 ctrl: np.ndarray | None = None) -> None:
@@ -80,9 +82,6 @@ class BatchDuckSim:
         controls ``ctrl`` (num_sims, nu) if given. A simulation that diverges is flagged in
         ``outputs.diverged`` and skipped from then on, instead of raising."""
         self.stepper.advance(ids, substeps, ctrl)
-        ids = slice(None) if ids is None else ids
-        self.hydro_fresh[ids] |= self.outputs.completed[ids] > 0
-        self.hydro_fresh &= self.outputs.diverged == 0
 
     def hydro_state(self, ids: np.ndarray) -> HydroState:
         """Hydrodynamic state (copies) of the last substep of simulations ``ids``."""

@@ -16,19 +16,15 @@ from duck_env.config import DuckConfig
 from duck_env.elements import build_hydro_tables
 from duck_env.hydro import HydroState
 from duck_env.model import build_model
-from duck_env.stepping import DIVERGENCE_SPEED, _as_slice, make_stepper, velocities_sane
+from duck_env.stepping import (
+    DIVERGENCE_SPEED,
+    _as_slice,
+    make_stepper,
+    reset_data,
+    velocities_sane,
+)
 
 __all__ = ["DIVERGENCE_SPEED", "DuckSim", "SimulationDiverged", "reset_data", "velocities_sane"]
-
-
-def reset_data(
-    model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: np.ndarray | None
-) -> None:
-    """Reset ``data`` to ``qpos`` and ``qvel`` (default 0) and recompute its kinematics."""
-    mujoco.mj_resetData(model, data)
-    data.qpos[:] = qpos
-    data.qvel[:] = 0.0 if qvel is None else qvel
-    mujoco.mj_forward(model, data)
 
 
 class SimulationDiverged(RuntimeError):
@@ -64,7 +60,6 @@ class DuckSim:
         # Views instead of copies where the hydro bodies (and their roots) are contiguous.
         self._bodies = _as_slice(self.tables.body_ids)
         self._roots = _as_slice(self.tables.root_ids)
-        self._hydro_fresh = False  # a substep has run since the last reset
         if hydrodynamics:
             self._calibrate_constraint_weights()
         self.stepper = make_stepper(self.model, self.index, self.tables, [self.data],
@@ -80,7 +75,7 @@ class DuckSim:
     def last_hydro(self) -> HydroState | None:
         """Hydrodynamic state of the last substep (a copy); ``None`` before the first
         substep after a reset, after a divergence, or without hydrodynamics."""
-        if not (self._hydro_fresh and self.hydrodynamics):
+        if not (self.stepper.fresh[0] and self.hydrodynamics):
             return None
         return self.stepper.outputs.hydro_state(0)
 
@@ -131,10 +126,7 @@ class DuckSim:
 
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Reset to the rest pose (fins at the buffer block) or to the given state."""
-        reset_data(self.model, self.data, self.rest_qpos() if qpos is None else qpos, qvel)
-        self.stepper.outputs.diverged[0] = 0
-        self.stepper.advance(None, 0)  # snapshot the reset state into the outputs
-        self._hydro_fresh = False
+        self.stepper.reset(0, self.rest_qpos() if qpos is None else qpos, qvel)
 
     def rest_qpos(self) -> np.ndarray:
         """Generalized position at rest: hull at the origin, shafts vertical, fins folded."""
@@ -174,17 +166,13 @@ class DuckSim:
                     break
                 completed += 1
                 power_sum += out.power_sum[0]
-                self._hydro_fresh = True
                 for callback in callbacks:
                     callback(self)
         else:
             self.stepper.advance(None, substeps, hydrodynamics=self.hydrodynamics)
             completed, power_sum = int(out.completed[0]), out.power_sum[0].copy()
-            self._hydro_fresh = self._hydro_fresh or completed > 0
-        diverged = bool(out.diverged[0])
-        if diverged:
-            self._hydro_fresh = False  # the last loads may not be finite: report none
-        return completed, power_sum / max(completed, 1), diverged
+        # a diverged simulation's last loads may not be finite: stepper.fresh drops them
+        return completed, power_sum / max(completed, 1), bool(out.diverged[0])
 
     def _divergence(self) -> SimulationDiverged:
         data = self.data

@@ -41,6 +41,16 @@ def velocities_sane(qvel: np.ndarray) -> bool:
     return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
 
 
+def reset_data(
+    model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, qvel: np.ndarray | None
+) -> None:
+    """Reset ``data`` to ``qpos`` and ``qvel`` (default 0) and recompute its kinematics."""
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = qpos
+    data.qvel[:] = 0.0 if qvel is None else qvel
+    mujoco.mj_forward(model, data)
+
+
 def stop_slots(model: mujoco.MjModel, index: ModelIndex) -> np.ndarray:
     """Slot of each tendon in ``StepOutputs.stop``: bar left, bar right, buffer left,
     buffer right; -1 for any other tendon."""
@@ -123,11 +133,43 @@ class Stepper:
         if outputs is None:
             outputs = StepOutputs.allocate(model, tables, len(datas))
         self.outputs = outputs
+        # a substep has run since the simulation's reset and it has not diverged, so its
+        # hydrodynamic records are meaningful
+        self.fresh = np.zeros(len(datas), dtype=bool)
 
     def advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None = None,
                 hydrodynamics: bool = True) -> None:
         """Step simulations ``ids`` (``None``: all) by ``nsub`` substeps, skipping diverged
-        ones, and snapshot them; ``ctrl`` (N, nu), if given, sets their controls first."""
+        ones, and snapshot them; ``ctrl`` (N, nu), if given, sets their controls first.
+
+        Raises ``mujoco.FatalError`` if MuJoCo raised in any of them (they are flagged).
+        """
+        ids = self._checked_ids(ids)
+        if ctrl is not None:
+            ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
+            if ctrl.shape != (len(self.datas), self.model.nu):
+                raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
+                                 f"got {ctrl.shape}")
+        diverged = self.outputs.diverged
+        flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
+        self._advance(ids, int(nsub), ctrl, hydrodynamics)
+        rows = slice(None) if ids is None else ids
+        self.fresh[rows] |= self.outputs.completed[rows] > 0
+        self.fresh &= diverged == 0
+        if diverged.any():
+            self._raise_new_errors(np.arange(len(self.datas)) if ids is None else ids, flagged)
+
+    def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray | None) -> None:
+        """Reset simulation ``i`` to ``qpos`` and ``qvel`` (default 0), clear its flags and
+        record the reset state."""
+        reset_data(self.model, self.datas[i], qpos, qvel)
+        self.outputs.diverged[i] = 0
+        self.fresh[i] = False
+        self.advance(np.array([i]), 0)
+
+    def _advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None,
+                 hydrodynamics: bool) -> None:
+        """The backend's part of :meth:`advance`, on checked ``ids`` and ``ctrl``."""
         raise NotImplementedError
 
     def _raise_new_errors(self, ids: np.ndarray, flagged: np.ndarray | None) -> None:
@@ -175,15 +217,13 @@ class NumpyStepper(Stepper):
         self._m_index = np.repeat(np.arange(nv), model.M_rownnz) * nv + model.M_colind
         self._bodies, self._roots = _as_slice(tables.body_ids), _as_slice(tables.root_ids)
 
-    def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
+    def _advance(self, ids, nsub, ctrl, hydrodynamics):
         out, datas_all = self.outputs, self.datas
         actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
-        ids = self._checked_ids(ids)
         ids = range(len(datas_all)) if ids is None else ids.tolist()
         if ctrl is not None:
             for i in ids:
                 datas_all[i].ctrl[:] = ctrl[i]
-        flagged = out.diverged.copy()
         out.completed[ids] = 0
         out.power_sum[ids] = 0.0
         active = [i for i in ids if not out.diverged[i]]
@@ -220,7 +260,6 @@ class NumpyStepper(Stepper):
             if out.diverged[i] != MUJOCO_ERROR:
                 moved = out.completed[i] > 0 and not out.diverged[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
-        self._raise_new_errors(np.asarray(ids, dtype=np.intp), flagged)
 
     def _guarded(self, i: int, function) -> bool:
         """``function(model, datas[i])``; False, with simulation ``i`` flagged and the
@@ -326,28 +365,16 @@ class CompiledStepper(Stepper):
         self._all_p = kernel.pointer(self._all, ctypes.POINTER(ctypes.c_int))
         self._model = ctypes.c_void_p(model._address)
 
-    def advance(self, ids, nsub, ctrl=None, hydrodynamics=True):
-        ids = self._checked_ids(ids)
+    def _advance(self, ids, nsub, ctrl, hydrodynamics):
         if ids is None:
             ids, ids_p = self._all, self._all_p
         else:
             ids_p = kernel.pointer(ids, ctypes.POINTER(ctypes.c_int))
-        ctrl_p = None
-        if ctrl is not None:
-            ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
-            if ctrl.shape != (len(self.datas), self.model.nu):
-                raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
-                                 f"got {ctrl.shape}")
-            ctrl_p = kernel.pointer(ctrl)
-        diverged = self.outputs.diverged
-        flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
         self._lib.duck_advance(
-            ctypes.byref(self._tables), self._model, self._datas,
-            ids_p, len(ids), int(nsub),
-            self.num_threads, int(bool(hydrodynamics)), ctrl_p, ctypes.byref(self._outputs),
+            ctypes.byref(self._tables), self._model, self._datas, ids_p, len(ids), nsub,
+            self.num_threads, int(bool(hydrodynamics)),
+            None if ctrl is None else kernel.pointer(ctrl), ctypes.byref(self._outputs),
         )
-        if diverged.any():
-            self._raise_new_errors(ids, flagged)
 
     def __deepcopy__(self, memo: dict) -> CompiledStepper:
         # ctypes pointers do not copy: rebuild over the copied model, data and records
@@ -355,6 +382,7 @@ class CompiledStepper(Stepper):
         copied = type(self)(*(copy.deepcopy(x, memo) for x in (
             self.model, self.index, self.tables, self.datas)), self.num_threads,
             outputs=copy.deepcopy(self.outputs, memo))
+        copied.fresh[:] = self.fresh
         memo[id(self)] = copied
         return copied
 
