@@ -16,6 +16,7 @@ from duck_env.model import ModelIndex
 
 if TYPE_CHECKING:
     from duck_env.sim import DuckSim
+    from duck_env.stepping import StepOutputs
 
 
 def _rows(tables: HydroTables, bodies: np.ndarray) -> np.ndarray:
@@ -64,16 +65,28 @@ def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
     return stop[0:2].copy(), stop[2:4].copy()
 
 
-def step_diagnostics(sim: DuckSim) -> dict[str, np.ndarray | float]:
-    """The per-step ``info`` entries of :class:`~duck_env.envs.duck_swim.DuckSwimEnv`."""
-    data, ix = sim.data, sim.index
-    bar, buffer = stop_forces(sim)
+def recorded_diagnostics(
+    outputs: StepOutputs, index: ModelIndex, rows: int | slice = slice(None)
+) -> dict[str, np.ndarray]:
+    """The per-step ``info`` diagnostics of simulations ``rows`` (an int: one, unbatched),
+    read off a stepper's records: shaft and fin angles (rad), fin thrust and hull drag
+    (N), stop torques (N·m)."""
+    stop = outputs.stop[rows]
+    bar, buffer = stop[..., 0:2].copy(), stop[..., 2:4].copy()
+    qpos = outputs.qpos[rows]
     return {
-        "shaft_angle": data.qpos[ix.shaft_qpos].copy(),
-        "fin_angle": data.qpos[ix.fin_a_qpos].copy(),
-        "fin_force": fin_forces(sim),
-        "hull_drag": hull_drag(sim),
+        "shaft_angle": qpos[..., index.shaft_qpos],
+        "fin_angle": qpos[..., index.fin_a_qpos],
+        "fin_force": outputs.fin_force[rows].copy(),
+        "hull_drag": np.array(outputs.hull_drag[rows]),
         "stop_force": bar + buffer,
         "stop_force_bar": bar,
         "stop_force_buffer": buffer,
     }
+
+
+def step_diagnostics(sim: DuckSim) -> dict[str, np.ndarray | float]:
+    """The per-step ``info`` entries of :class:`~duck_env.envs.duck_swim.DuckSwimEnv`."""
+    info = recorded_diagnostics(sim.stepper.outputs, sim.index, 0)
+    info["hull_drag"] = float(info["hull_drag"])
+    return info

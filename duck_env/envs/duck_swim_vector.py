@@ -24,6 +24,7 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
+from duck_env.diagnostics import recorded_diagnostics
 from duck_env.envs.duck_swim import (
     check_env_arguments,
     episode_over,
@@ -174,9 +175,6 @@ class DuckSwimVectorEnv(VectorEnv):
 
     def _info(self, power, forward, ctrl_cost, x_velocity) -> dict[str, Any]:
         ix, n, out = self.batch.index, self.num_envs, self.batch.outputs
-        # 0 for a sub-env reset this step (no substep since) or diverged: the stepper's rule
-        fin_force, hull_drag = out.fin_force.copy(), out.hull_drag.copy()
-        bar, buffer = out.stop[:, 0:2].copy(), out.stop[:, 2:4].copy()
         info = {
             "time": out.time.copy(),
             "x_position": out.xpos[:, ix.hull_body, 0].copy(),
@@ -186,13 +184,8 @@ class DuckSwimVectorEnv(VectorEnv):
             "reward_ctrl": -np.asarray(ctrl_cost, dtype=np.float64),
             "diverged": out.diverged.astype(bool),
             "power": power,
-            "shaft_angle": out.qpos[:, ix.shaft_qpos],
-            "fin_angle": out.qpos[:, ix.fin_a_qpos],
-            "fin_force": fin_force,
-            "hull_drag": hull_drag,
-            "stop_force": bar + buffer,
-            "stop_force_bar": bar,
-            "stop_force_buffer": buffer,
+            # forces read 0 for a sub-env reset this step or diverged: the stepper's rule
+            **recorded_diagnostics(out, ix),
         }
         mask = np.ones(n, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}
