@@ -306,3 +306,28 @@ def test_nan_state_divergence_reported_cleanly(make_env):
         obs, _, terminated, _, info = u.step(np.zeros(2))
     assert terminated and info["diverged"]
     assert np.isfinite(obs).all()
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_reported_pose_is_the_state_reached(vector):
+    """Kinematic consistency: after a step, info's hull position equals the free joint's
+    position qpos[0:2] (the hull origin), and the observation's hull-frame velocity is
+    the world velocity rotated by the observed quaternion, i.e. poses are not one
+    substep behind the state."""
+    import mujoco
+
+    from duck_env.envs.duck_swim_vector import DuckSwimVectorEnv
+
+    env = DuckSwimVectorEnv(num_envs=2) if vector else gym.make(ENV_ID).unwrapped
+    env.reset(seed=1)
+    for _ in range(25):
+        obs, _, _, _, info = env.step(np.full((2, 2) if vector else 2, 0.8))
+    qposes = env.batch.outputs.qpos if vector else env.data.qpos[None]
+    qvels = env.batch.outputs.qvel if vector else env.data.qvel[None]
+    obs, x = np.atleast_2d(obs), np.atleast_1d(info["x_position"])
+    y = np.atleast_1d(info["y_position"])
+    for k, (qpos, qvel) in enumerate(zip(qposes, qvels, strict=True)):
+        assert abs(x[k] - qpos[0]) < 1e-12 and abs(y[k] - qpos[1]) < 1e-12
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, obs[k, 0:4])
+        assert np.allclose(obs[k, 4:7], rot.reshape(3, 3).T @ qvel[0:3], rtol=0, atol=1e-12)
