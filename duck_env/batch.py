@@ -47,7 +47,8 @@ class BatchDuckSim:
         self.num_sims = int(num_sims)
         self.datas = [mujoco.MjData(self.model) for _ in range(self.num_sims)]
         self.stepper = make_stepper(self.model, self.index, self.tables, self.datas,
-                                    int(num_threads), self._template.backend)
+                                    int(num_threads), self._template.backend,
+                                    travel=self._template.stepper.travel)
         self.outputs: StepOutputs = self.stepper.outputs
         for i in range(self.num_sims):
             self.reset(i)

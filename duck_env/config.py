@@ -140,6 +140,25 @@ class MechanismConfig:
     mechanical power is τ_s·ω0/4 (7.1 W). Chosen over the slower SW-1210SG (0.15 s/60°,
     7 rad/s) because the paper's t0 = 1 s drive needs 6.6 rad/s, where that servo has
     almost no torque left. ``inf``: an ideal torque source (``DuckSwim-v0``)."""
+    travel_limit_deceleration: float | None = 300.0
+    """Soft travel limit of the servo drive (rad/s²), as servo drives have: near an end
+    stop the drive lets the shaft move towards it no faster than √(2·a·d), d the travel
+    left (rad), so a shaft driven at full command comes to rest at the stop instead of
+    knocking into it (without it, v1's gaits hit the stop at ~10 rad/s with 9-10 × the
+    stall torque through the gear train). A speed loop of gain ``travel_limit_gain`` does
+    it by capping the command: u ≤ (τ_s·ω/ω0 + K·(√(2ad) − ω))/τ_s towards the + stop,
+    the mirror image towards the − stop; away from the stops (for full command, beyond
+    ω0²/2a ≈ 13° of them) the command passes unchanged, so the paper's ±60° drive never
+    meets it. 300 rad/s² is a third of what the stalled servo can decelerate the open fin
+    pair at (τ_s / 2.8e-3 kg·m²). ``None``: no soft limit (v0)."""
+    travel_limit_time: float = 0.005
+    """Within the last a·T²/2 of travel the speed limit of the soft travel limit goes to 0
+    linearly, as d/T (T in s): ω_max = √(2ad + (aT)²) − aT. It keeps the law smooth
+    at the stop, where √(2ad) has an infinite slope that turns rounding into chaos."""
+    travel_limit_gain: float = 1.9
+    """Speed-loop gain K of the soft travel limit (N·m per rad/s): 1.9 ≈ 9·τ_s/ω0, which
+    settles the shaft's speed in ~1.3 ms (≈ (armature + fins) / K), one physics step;
+    much larger gains ring at the 1.25-ms step."""
     fin_chord: float = 0.04
     """Fin width from its hinge to its free edge (m): the scouting prototype's 4 cm."""
     fin_span: float = 0.10
@@ -201,8 +220,9 @@ class MechanismConfig:
     ``fin_model="plate"`` only."""
 
     def __post_init__(self) -> None:
-        _check_positive("mechanism", self, skip=("mount_x", "no_load_speed", "fin_lift_slope",
-                                                  "fin_model"))
+        _check_positive("mechanism", self, skip=(
+            "mount_x", "no_load_speed", "fin_lift_slope", "fin_model",
+            "travel_limit_deceleration"))
         if self.fin_model not in FIN_MODELS:
             raise ValueError(f"mechanism.fin_model={self.fin_model!r} is not one of {FIN_MODELS}")
         if self.fin_lift_slope is not None:
@@ -215,6 +235,13 @@ class MechanismConfig:
         _check_range(
             "mechanism", "no_load_speed", self.no_load_speed, 0.0, low_open=True, allow_inf=True
         )
+        if self.travel_limit_deceleration is not None:
+            _check_range("mechanism", "travel_limit_deceleration",
+                         self.travel_limit_deceleration, 0.0, 1e5, low_open=True)
+        _check_range("mechanism", "travel_limit_time", self.travel_limit_time, 0.0, 1.0,
+                     low_open=True)
+        _check_range("mechanism", "travel_limit_gain", self.travel_limit_gain, 0.0, 100.0,
+                     low_open=True)
         _check_range(
             "mechanism",
             "fin_root",
@@ -332,7 +359,7 @@ class DuckConfig:
                 shaft_range=math.radians(100.0),
                 fin_model="isolated_strips", fin_lift_slope=0.0, fin_added_mass_coefficient=1.0,
                 fin_pair_added_mass_open=1.0, fin_pair_added_mass_folded=1.0,
-                fin_pair_force_folded=1.0,
+                fin_pair_force_folded=1.0, travel_limit_deceleration=None,
             ),
             stops=StopConfig(buffer_angle=math.radians(10.0), bar_timeconst=0.01,
                              buffer_timeconst=0.02, gear_timeconst=0.01, shaft_timeconst=None),

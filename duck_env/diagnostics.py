@@ -69,9 +69,10 @@ def recorded_diagnostics(
     outputs: StepOutputs, index: ModelIndex, rows: int | slice = slice(None), version: int = 1,
 ) -> dict[str, np.ndarray]:
     """The per-step ``info`` diagnostics of simulations ``rows`` (an int: one, unbatched),
-    read off a stepper's records: shaft and fin angles (rad), shaft speed (rad/s) and
-    servo output torque (N·m), fin thrust and hull drag (N), stop torques (N·m): the fin
-    pairs' (bar + buffer) and, in v1, the shafts' end stops.
+    read off a stepper's records: shaft and fin angles (rad), shaft speed (rad/s), servo
+    output torque (N·m) and the command its drive applied (after its travel limit), fin
+    thrust and hull drag (N), stop torques (N·m): the fin pairs' (bar + buffer) and, in
+    v1, the shafts' end stops.
 
     ``version`` 0 gives ``DuckSwim-v0``'s keys (``fin_force``, ``stop_force*``, no shaft
     torque or speed); 1 the v1 names (``fin_thrust``, ``stop_torque*``).
@@ -93,6 +94,7 @@ def recorded_diagnostics(
         "shaft_angle": qpos[..., index.shaft_qpos],
         "shaft_speed": outputs.qvel[rows][..., index.shaft_dof],
         "shaft_torque": outputs.actuator_force[rows][..., index.actuators],
+        "servo_command": outputs.command[rows].copy(),
         "fin_angle": qpos[..., index.fin_a_qpos],
         "fin_thrust": outputs.fin_force[rows].copy(),
         "hull_drag": np.array(outputs.hull_drag[rows]),

@@ -76,6 +76,11 @@ class _Tables(ctypes.Structure):
         ("plate_chord", ctypes.c_double), ("plate_mass_folded", ctypes.c_double),
         ("plate_mass_open", ctypes.c_double), ("plate_force_folded", ctypes.c_double),
         ("joint_slot", _int_p),
+        ("power_qpos", _int_p), ("travel_deceleration", ctypes.c_double),
+        ("travel_time", ctypes.c_double),
+        ("travel_gain", ctypes.c_double), ("travel_torque_limit", ctypes.c_double),
+        ("travel_back_emf", ctypes.c_double), ("travel_low", ctypes.c_double),
+        ("travel_high", ctypes.c_double),
     ]
 
 
@@ -85,11 +90,11 @@ class _Outputs(ctypes.Structure):
     _fields_ = [
         ("jacobian", _double_p), ("drag", _double_p), ("buoyancy", _double_p),
         ("added_mass_bias", _double_p), ("added_mass_scale", _double_p),
-        ("power_sum", _double_p), ("torque_sum", _double_p), ("completed", _int_p),
+        ("power_sum", _double_p), ("command_torque_sum", _double_p), ("completed", _int_p),
         ("diverged", ctypes.POINTER(ctypes.c_ubyte)),
         ("time", _double_p), ("qpos", _double_p), ("qvel", _double_p), ("qacc", _double_p),
         ("xpos", _double_p), ("xmat", _double_p), ("stop", _double_p),
-        ("actuator_force", _double_p),
+        ("actuator_force", _double_p), ("command", _double_p),
         ("fin_force", _double_p), ("hull_drag", _double_p),
         ("error", ctypes.POINTER(ctypes.c_char)),
     ]

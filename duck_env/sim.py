@@ -16,6 +16,7 @@ from duck_env.config import DuckConfig
 from duck_env.elements import build_hydro_tables
 from duck_env.hydro import HydroState
 from duck_env.model import build_model
+from duck_env.servo import TravelLimit
 from duck_env.stepping import (
     DIVERGENCE_SPEED,
     _as_slice,
@@ -63,7 +64,7 @@ class DuckSim:
         if hydrodynamics:
             self._calibrate_constraint_weights()
         self.stepper = make_stepper(self.model, self.index, self.tables, [self.data],
-                                    backend=backend)
+                                    backend=backend, travel=TravelLimit.of(self.config.mechanism))
         self.reset()
 
     @property
@@ -160,22 +161,22 @@ class DuckSim:
         Returns ``(completed, mean shaft power (2,) W over them, diverged)``; stops at a
         divergence instead of raising (a diverged simulation stays put until reset). Either
         way ``stepper.outputs`` then holds the call's totals (``completed``, ``power_sum``,
-        ``torque_sum``).
+        ``command_torque_sum``).
         """
         out = self.stepper.outputs
         if callbacks:
-            completed, power_sum, torque_sum = 0, np.zeros(2), np.zeros(2)
+            completed, power_sum, command_torque_sum = 0, np.zeros(2), np.zeros(2)
             for _ in range(substeps):
                 self.stepper.advance(None, 1, hydrodynamics=self.hydrodynamics)
                 if out.diverged[0]:
                     break
                 completed += 1
                 power_sum += out.power_sum[0]
-                torque_sum += out.torque_sum[0]
+                command_torque_sum += out.command_torque_sum[0]
                 for callback in callbacks:
                     callback(self)
-            out.completed[0], out.power_sum[0], out.torque_sum[0] = (completed, power_sum,
-                                                                     torque_sum)
+            out.completed[0], out.power_sum[0] = completed, power_sum
+            out.command_torque_sum[0] = command_torque_sum
         else:
             self.stepper.advance(None, substeps, hydrodynamics=self.hydrodynamics)
             completed, power_sum = int(out.completed[0]), out.power_sum[0].copy()

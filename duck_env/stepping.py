@@ -28,6 +28,7 @@ from duck_env import kernel
 from duck_env.diagnostics import fin_thrust, hull_axial_drag
 from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
 from duck_env.model import ModelIndex
+from duck_env.servo import TravelLimit, travel_limited_command
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up.
 DIVERGENCE_SPEED = 1e3
@@ -97,7 +98,7 @@ class StepOutputs:
     added_mass_bias: np.ndarray  # (N, B, 6) velocity-product part of the added-mass wrench
     added_mass_scale: np.ndarray  # (N, B) factor on each body's added mass (fin pairs)
     power_sum: np.ndarray  # (N, 2) Σ shaft torque × speed over the call's completed substeps (W)
-    torque_sum: np.ndarray  # (N, 2) Σ servo output torque over those substeps (N·m)
+    command_torque_sum: np.ndarray  # (N, 2) Σ applied command × servo torque, those substeps (N·m)
     completed: np.ndarray  # (N,) int32 substeps completed by the last call
     diverged: np.ndarray  # (N,) uint8, set by a substep that left the state insane
     time: np.ndarray  # (N,) s
@@ -108,6 +109,7 @@ class StepOutputs:
     xmat: np.ndarray  # (N, nbody, 9)
     stop: np.ndarray  # (N, 6) stop torques, :func:`stop_slots` order (N·m)
     actuator_force: np.ndarray  # (N, nu) servo output torques after the last substep (N·m)
+    command: np.ndarray  # (N, 2) servo command the drive applied in the last substep
     fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
     hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
     error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim (C)
@@ -118,11 +120,11 @@ class StepOutputs:
         shapes = {
             "jacobian": (nb, model.nv, 6), "drag": (nb, 6), "buoyancy": (nb, 6),
             "added_mass_bias": (nb, 6), "added_mass_scale": (nb,), "power_sum": (2,),
-            "torque_sum": (2,),
+            "command_torque_sum": (2,),
             "completed": (), "diverged": (), "time": (), "qpos": (model.nq,),
             "qvel": (model.nv,), "qacc": (model.nv,), "xpos": (model.nbody, 3),
             "xmat": (model.nbody, 9), "stop": (NUM_STOPS,), "actuator_force": (model.nu,),
-            "fin_force": (2,), "hull_drag": (), "error": (kernel.ERROR_SIZE,),
+            "command": (2,), "fin_force": (2,), "hull_drag": (), "error": (kernel.ERROR_SIZE,),
         }
         dtypes = {"completed": np.int32, "diverged": np.uint8, "error": np.uint8}
         return cls(**{name: np.zeros((n,) + shape, dtype=dtypes.get(name, np.float64))
@@ -140,17 +142,21 @@ class Stepper:
     """Advances simulations ``datas`` (``MjData`` of ``model``) and records ``outputs``.
 
     Args: ``model``, its ``index`` and hydro ``tables``, the ``datas`` (row i of the
-    outputs is ``datas[i]``) and ``num_threads`` (used by the compiled kernel). A stepper
-    is not thread-safe: call it from one Python thread at a time.
+    outputs is ``datas[i]``), ``num_threads`` (used by the compiled kernel) and the servo
+    drive's ``travel`` limit (``None``: off). Each substep the drive's command, the
+    caller's ``ctrl`` capped by the travel limit, is in ``data.ctrl``; between calls
+    ``data.ctrl`` holds the caller's. A stepper is not thread-safe: call it from one
+    Python thread at a time.
     """
 
     backend = ""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
-                 outputs: StepOutputs | None = None):
+                 outputs: StepOutputs | None = None, travel: TravelLimit | None = None):
         self.model, self.index, self.tables, self.datas = model, index, tables, datas
         self.num_threads = int(num_threads)
+        self.travel = travel
         if outputs is None:
             outputs = StepOutputs.allocate(model, tables, len(datas))
         self.outputs = outputs
@@ -246,12 +252,17 @@ class NumpyStepper(Stepper):
         if ctrl is not None:
             for i in ids:
                 datas_all[i].ctrl[:] = ctrl[i]
+        commands = {i: datas_all[i].ctrl.copy() for i in ids}  # restored after the call
         out.completed[ids] = 0
         out.power_sum[ids] = 0.0
-        out.torque_sum[ids] = 0.0
+        out.command_torque_sum[ids] = 0.0
+        for i in ids:
+            out.command[i] = commands[i][actuators]
         active = [i for i in ids if not out.diverged[i]]
         state = None
         for _ in range(nsub):
+            for i in active:
+                self._limit_travel(datas_all[i], commands[i])
             active = [i for i in active if self._guarded(i, mujoco.mj_step1)]
             if not active:
                 break
@@ -277,13 +288,24 @@ class NumpyStepper(Stepper):
                 data = datas_all[i]
                 out.completed[i] += 1
                 out.power_sum[i] += data.actuator_force[actuators] * data.qvel[shaft_dof]
-                out.torque_sum[i] += data.actuator_force[actuators]
+                out.command_torque_sum[i] += data.ctrl[actuators] * data.actuator_force[actuators]
+                out.command[i] = data.ctrl[actuators]
         if state is not None and active:
             self._store(state, slice(None), active)
         for i in ids:
             if out.diverged[i] != MUJOCO_ERROR:
                 moved = out.completed[i] > 0 and not out.diverged[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
+            datas_all[i].ctrl[:] = commands[i]
+
+    def _limit_travel(self, data: mujoco.MjData, command: np.ndarray) -> None:
+        """Put the drive's command for the coming substep into ``data.ctrl``."""
+        ix = self.index
+        data.ctrl[:] = command
+        if self.travel is not None:
+            data.ctrl[ix.actuators] = travel_limited_command(
+                command[ix.actuators], data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
+                self.travel)
 
     def _guarded(self, i: int, function) -> bool:
         """``function(model, datas[i])``; False, with simulation ``i`` flagged and the
@@ -355,6 +377,7 @@ class CompiledStepper(Stepper):
             "body_id": tables.body_ids, "root_id": tables.root_ids,
             "point_body": tables.point_body, "buoy_body": tables.buoy_body,
             "power_actuator": index.actuators, "power_dof": index.shaft_dof,
+            "power_qpos": index.shaft_qpos,
             "tendon_slot": tendon_slot, "joint_slot": joint_slot, "m_address": _m_address(model),
             "thrust_row": np.searchsorted(tables.body_ids, np.concatenate(
                 [index.fin_a_bodies, index.fin_b_bodies])),
@@ -380,6 +403,7 @@ class CompiledStepper(Stepper):
             nplate=len(tables.plate_row), nstrip=len(tables.plate_strip_mass),
             plate_chord=tables.plate_chord, plate_mass_folded=tables.plate_mass_folded,
             plate_mass_open=tables.plate_mass_open, plate_force_folded=tables.plate_force_folded,
+            **_travel_fields(self.travel),
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
                for name, a in arrays.items()},
         )
@@ -419,10 +443,20 @@ class CompiledStepper(Stepper):
         # (through memo, so an owner's references to them get the same copies)
         copied = type(self)(*(copy.deepcopy(x, memo) for x in (
             self.model, self.index, self.tables, self.datas)), self.num_threads,
-            outputs=copy.deepcopy(self.outputs, memo))
+            outputs=copy.deepcopy(self.outputs, memo), travel=self.travel)
         copied.fresh[:] = self.fresh
         memo[id(self)] = copied
         return copied
+
+
+def _travel_fields(travel: TravelLimit | None) -> dict[str, float]:
+    """The kernel's ``travel_*`` table fields (deceleration 0: no limit)."""
+    if travel is None:
+        return {"travel_deceleration": 0.0, "travel_torque_limit": 1.0}
+    return {"travel_deceleration": travel.deceleration, "travel_time": travel.time,
+            "travel_gain": travel.gain,
+            "travel_torque_limit": travel.torque_limit, "travel_back_emf": travel.back_emf,
+            "travel_low": travel.low, "travel_high": travel.high}
 
 
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
@@ -439,10 +473,10 @@ def _rows(state: HydroState, keep: np.ndarray) -> HydroState:
 
 def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
-                 backend: str | None = None) -> Stepper:
+                 backend: str | None = None, travel: TravelLimit | None = None) -> Stepper:
     """The stepper of ``backend`` (``auto``/``c``/``numpy``; default ``DUCK_ENV_BACKEND``)."""
     kind = CompiledStepper if kernel.resolve_backend(backend) == "c" else NumpyStepper
-    return kind(model, index, tables, datas, num_threads)
+    return kind(model, index, tables, datas, num_threads, travel=travel)
 
 
 def _m_address(model: mujoco.MjModel) -> np.ndarray:

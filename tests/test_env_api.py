@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 import subprocess
 import sys
@@ -388,15 +389,24 @@ def test_electrical_power_of_a_dc_motor():
     u, omega = rng.uniform(-1, 1, 50), rng.uniform(-omega0, omega0, 50)
     tau = np.clip(tau_s * (u - omega / omega0), -tau_s, tau_s)
     unclamped = np.abs(tau_s * (u - omega / omega0)) <= tau_s
-    drawn = electrical_power(u, tau, tau * omega, mech)
+    drawn = electrical_power(u * tau, tau * omega, mech)
     copper = tau_s * omega0 * (tau / tau_s) ** 2
     assert drawn[unclamped] == pytest.approx((tau * omega + copper)[unclamped], rel=1e-12)
-    env = gym.make(ENV_ID, config=DuckConfig(hull_fixed=True), reset_noise_scale=0.0)
+    no_limit = dataclasses.replace(mech, travel_limit_deceleration=None)
+    env = gym.make(ENV_ID, config=DuckConfig(hull_fixed=True, mechanism=no_limit),
+                   reset_noise_scale=0.0)
     env.reset(seed=0)
     for _ in range(100):
         _, _, _, _, info = env.step(np.ones(2, np.float32))
     assert info["electrical_power"] == pytest.approx([tau_s * omega0] * 2, rel=0.01)
     assert np.abs(info["power"]).max() < 1e-3
+    # the default drive's soft travel limit stops pushing once the shaft is at its stop
+    env = gym.make(ENV_ID, config=DuckConfig(hull_fixed=True), reset_noise_scale=0.0)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, _, _, _, info = env.step(np.ones(2, np.float32))
+    assert np.abs(info["electrical_power"]).max() < 0.01 * tau_s * omega0
+    assert np.abs(info["servo_command"]).max() < 0.01
     for bad in (-1.0, float("nan"), "1"):
         with pytest.raises(ValueError, match="energy_cost_weight"):
             gym.make(ENV_ID, energy_cost_weight=bad)

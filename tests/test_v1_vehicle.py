@@ -3,6 +3,7 @@
 * the servo is a real one's torque-speed line, clamped at ± stall torque (both backends);
 * the stops and parts hold under the harshest drives: fins within [buffer − 3°, bar + 3°],
   shafts within ± (range + 3°), no fin point inside the hull, at every physics substep;
+  the servo drive's soft travel limit brings the shafts to their stops at rest (no knocks);
 * the fins open on the power stroke and fold on the recovery with the paper's drive (torque
   drive and prescribed rig, t0 = 1 s and 2 s), also with every fin added-mass coefficient
   scaled by 0.7 and 1.3;
@@ -20,9 +21,10 @@ import numpy as np
 import pytest
 from conftest import ENV_ID
 
-from agents.limits import Limits, run_limits
+from agents.limits import LimitRecorder, Limits, run_limits
 from agents.paper import run_metrics, run_prescribed, run_torque
 from duck_env import DuckConfig, DuckSim
+from duck_env.servo import TravelLimit, travel_limited_command
 
 TOLERANCE_DEG = 3.0  # how far past a stop the issue allows, at any substep
 
@@ -50,11 +52,18 @@ def test_servo_follows_its_torque_speed_line_clamped_at_stall(backend):
             assert got == pytest.approx([expected, -expected], rel=1e-12, abs=1e-12), (u, omega)
 
 
+def _without_travel_limit(cfg: DuckConfig) -> DuckConfig:
+    return dataclasses.replace(cfg, mechanism=dataclasses.replace(
+        cfg.mechanism, travel_limit_deceleration=None))
+
+
 def test_shaft_end_stop_holds_the_stalled_servo():
     """Statics (v1 info): a servo pushing at u = 1 against its end stop, at rest, is held by
     the stop: info["shaft_stop_torque"] ≈ τ_s (within 5 %: the shaft's own weight and
-    buoyancy moments), and the shaft rests within 0.5° of its range."""
-    env = gym.make(ENV_ID, config=DuckConfig(hull_fixed=True), reset_noise_scale=0.0)
+    buoyancy moments), and the shaft rests within 0.5° of its range. (The drive's soft
+    travel limit is off here: with it on, the drive stops pushing at the stop.)"""
+    cfg = _without_travel_limit(DuckConfig(hull_fixed=True))
+    env = gym.make(ENV_ID, config=cfg, reset_noise_scale=0.0)
     env.reset(seed=0)
     for _ in range(100):  # 2 s
         _, _, _, _, info = env.step(np.ones(2, np.float32))
@@ -62,6 +71,49 @@ def test_shaft_end_stop_holds_the_stalled_servo():
     assert info["shaft_stop_torque"] == pytest.approx([mech.torque_limit] * 2, rel=0.05)
     assert np.degrees(np.abs(info["shaft_angle"]) - mech.shaft_range) == pytest.approx(
         [0.0, 0.0], abs=0.5)
+    assert np.abs(info["shaft_speed"]).max() < 1e-3
+
+
+# --- the drive's soft travel limit -------------------------------------------------------
+
+def test_travel_limit_passes_commands_far_from_the_stops():
+    """The soft travel limit only acts near the stops: for |φ| ≤ 60° (the paper's stroke)
+    and |ω| ≤ ω0 every command passes bit for bit, and the paper's drive swims the same
+    30 s with and without the limit, bit for bit."""
+    mech = DuckConfig().mechanism
+    limit = TravelLimit.of(mech)
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, (1000, 2))
+    angle = rng.uniform(-np.radians(60), np.radians(60), (1000, 2))
+    speed = rng.uniform(-mech.no_load_speed, mech.no_load_speed, (1000, 2))
+    assert np.array_equal(travel_limited_command(u, angle, speed, limit), u)
+    with_limit = run_torque(1.0, config=DuckConfig())
+    without = run_torque(1.0, config=_without_travel_limit(DuckConfig()))
+    assert np.array_equal(with_limit.x, without.x)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_travel_limit_brings_the_shaft_to_rest_at_its_stop(backend):
+    """Impact: a stop stops a shaft that reaches it at speed ω within its time constant,
+    with a torque ∝ ω. Driven at full command from rest into its end stop (1 s, hull held),
+    the shaft reaches ~10 rad/s; without the travel limit it knocks into the stop at > 5 τ_s,
+    with it the drive brakes first (back-EMF and reverse torque) and the stop never carries
+    more than τ_s, the shaft ending within 0.1° of its range and at rest."""
+    peaks = {}
+    for name, cfg in (("limit", DuckConfig(hull_fixed=True)),
+                      ("none", _without_travel_limit(DuckConfig(hull_fixed=True)))):
+        env = gym.make(ENV_ID, config=cfg, reset_noise_scale=0.0, backend=backend)
+        env.reset(seed=0)
+        recorder = LimitRecorder()
+        env.unwrapped.substep_callbacks.append(recorder)
+        for _ in range(50):
+            _, _, _, _, info = env.step(np.ones(2, np.float32))
+        peaks[name] = recorder.limits(env.unwrapped.sim, 0.0)
+    tau_s = DuckConfig().mechanism.torque_limit
+    assert peaks["none"].max_shaft_speed > 0.8 * DuckConfig().mechanism.no_load_speed
+    assert peaks["none"].max_shaft_stop_torque > 5 * tau_s
+    assert peaks["limit"].max_shaft_stop_torque < tau_s
+    assert abs(peaks["limit"].shaft_past_stop_deg) < 0.1
     assert np.abs(info["shaft_speed"]).max() < 1e-3
 
 
@@ -85,6 +137,9 @@ def test_stops_and_parts_hold_under_harsh_drives(policy):
     assert limits.min_fin_angle_deg > 0.0  # a pair's fins never cross
     assert limits.shaft_past_stop_deg <= TOLERANCE_DEG
     assert limits.fin_penetration_mm < 0.0
+    # no knocks: the drive's travel limit brings a shaft to its stop at rest, so the stop
+    # never carries more than the stall torque (without it: 14-21 N·m, 6-9 τ_s)
+    assert limits.max_shaft_stop_torque < DuckConfig().mechanism.torque_limit
 
 
 @pytest.mark.parametrize("policy", ["bang_bang", "random"])

@@ -11,7 +11,7 @@ from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv, DuckSwimVectorEn
 
 INFO_KEYS = ("fin_thrust", "stop_torque", "power", "hull_drag", "x_position", "time", "fin_angle",
              "reward_energy", "shaft_stop_torque", "electrical_power",
-             "shaft_torque", "shaft_speed")
+             "shaft_torque", "shaft_speed", "servo_command")
 
 
 def _single_envs(n: int, **kwargs):

@@ -58,6 +58,14 @@ typedef struct {
   double plate_chord;        /* c (m): hinge at body x = 0, free edge at x = c */
   double plate_mass_folded, plate_mass_open, plate_force_folded;  /* pair factors */
   const int* joint_slot;     /* (njnt,) slot of a limited joint (shaft end stop) in stop, or -1 */
+  /* the servo drive's soft travel limit (duck_env.servo.travel_limited_command) */
+  const int* power_qpos;     /* (npower,) qpos address of each powered shaft's angle */
+  double travel_deceleration;  /* a (rad/s²); 0: off */
+  double travel_time;        /* T (s): the limit ends linearly, as d/T */
+  double travel_gain;        /* K (N·m per rad/s) */
+  double travel_torque_limit;  /* τ_s (N·m) */
+  double travel_back_emf;    /* τ_s/ω0 (N·m per rad/s) */
+  double travel_low, travel_high;  /* end stops (rad) */
 } duck_tables;
 
 /* Per-simulation outputs, each an array with one row per simulation of the batch. */
@@ -68,7 +76,7 @@ typedef struct {
   double* added_mass_bias; /* (N, B, 6) velocity-product part of the added-mass wrench */
   double* added_mass_scale; /* (N, B) factor on each body's added mass (fin pairs) */
   double* power_sum;       /* (N, npower) Σ actuator_force·qvel over the completed substeps (W) */
-  double* torque_sum;      /* (N, npower) Σ actuator_force over the completed substeps (N·m) */
+  double* command_torque_sum; /* (N, npower) Σ applied command × actuator_force (N·m) */
   int* completed;          /* (N,) substeps completed by the last call */
   unsigned char* diverged; /* (N,) set when a substep left the state insane */
   /* snapshot after the call, for observations and info */
@@ -81,6 +89,7 @@ typedef struct {
   double* stop;            /* (N, nslot) |constraint force| of the stops: fin-pair tendons,
                               then the shafts' end stops (N·m) */
   double* actuator_force;  /* (N, nu) actuator output torques after the last substep (N·m) */
+  double* command;         /* (N, npower) command the drive applied in the last substep */
   double* fin_force;       /* (N, 2) drag + added-mass force on each fin pair along the hull
                               axis in the last substep (N); 0 if the call completed none */
   double* hull_drag;       /* (N,) drag on the hull along its axis in the last substep (N) */
@@ -439,15 +448,40 @@ static void snapshot(const duck_tables* t, const mjModel* m, mjData* d,
   memcpy(out->xmat + (size_t)i * 9 * m->nbody, d->xmat, 9 * m->nbody * sizeof(double));
 }
 
+/* The drive's command for substep: the caller's `command`, capped near the end stops
+   (duck_env.servo.travel_limited_command, same operations in the same order). */
+static void limit_travel(const duck_tables* t, mjData* d, const double* command) {
+  for (int s = 0; s < t->npower; s++) {
+    const int a = t->power_actuator[s];
+    double u = command[a];
+    if (t->travel_deceleration > 0.0) {
+      const double angle = d->qpos[t->power_qpos[s]], speed = d->qvel[t->power_dof[s]];
+      const double back = t->travel_back_emf * speed;
+      const double a = t->travel_deceleration, at = t->travel_deceleration * t->travel_time;
+      const double towards_high = sqrt(2.0 * a * fmax(t->travel_high - angle, 0.0) + at * at) - at;
+      const double towards_low = at - sqrt(2.0 * a * fmax(angle - t->travel_low, 0.0) + at * at);
+      const double high = (back + t->travel_gain * (towards_high - speed)) / t->travel_torque_limit;
+      const double low = (back + t->travel_gain * (towards_low - speed)) / t->travel_torque_limit;
+      u = fmax(fmin(u, high), low);
+    }
+    d->ctrl[a] = u;
+  }
+}
+
 static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i, int nsub,
                         int hydrodynamics, const double* ctrl, const duck_outputs* out) {
   const size_t per_body = (size_t)t->nbody * 6;
   double* jac = out->jacobian + (size_t)i * t->nbody * t->nv * 6;
   double* power_sum = out->power_sum + (size_t)i * t->npower;
-  double* torque_sum = out->torque_sum + (size_t)i * t->npower;
+  double* command_torque_sum = out->command_torque_sum + (size_t)i * t->npower;
+  double* applied = out->command + (size_t)i * t->npower;
   out->completed[i] = 0;
-  for (int s = 0; s < t->npower; s++) power_sum[s] = torque_sum[s] = 0.0;
+  for (int s = 0; s < t->npower; s++) power_sum[s] = command_torque_sum[s] = 0.0;
   if (ctrl) memcpy(d->ctrl, ctrl + (size_t)i * m->nu, m->nu * sizeof(double));
+  /* the caller's command; d->ctrl holds the drive's during a substep and gets it back */
+  double command[m->nu];
+  memcpy(command, d->ctrl, m->nu * sizeof(double));
+  for (int s = 0; s < t->npower; s++) applied[s] = command[t->power_actuator[s]];
   jmp_buf jump;
   jmp_buf* const outer_jump = error_jump;
   char* const outer_text = error_text;
@@ -455,12 +489,14 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
     error_jump = outer_jump;
     error_text = outer_text;
     out->diverged[i] = MUJOCO_ERROR;
+    memcpy(d->ctrl, command, m->nu * sizeof(double));
     return;
   }
   error_jump = &jump;
   error_text = out->error + (size_t)i * ERROR_SIZE;
   if (!out->diverged[i]) {
     for (int step = 0; step < nsub; step++) {
+      limit_travel(t, d, command);
       mj_step1(m, d);
       if (hydrodynamics) {
         water_loads(t, m, d, jac, out->drag + i * per_body, out->buoyancy + i * per_body,
@@ -475,13 +511,16 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       }
       out->completed[i]++;
       for (int s = 0; s < t->npower; s++) {
-        power_sum[s] += d->actuator_force[t->power_actuator[s]] * d->qvel[t->power_dof[s]];
-        torque_sum[s] += d->actuator_force[t->power_actuator[s]];
+        const int a = t->power_actuator[s];
+        power_sum[s] += d->actuator_force[a] * d->qvel[t->power_dof[s]];
+        command_torque_sum[s] += d->ctrl[a] * d->actuator_force[a];
+        applied[s] = d->ctrl[a];
       }
     }
   }
   const int moved = out->completed[i] > 0 && !out->diverged[i];
   snapshot(t, m, d, out, i, hydrodynamics && moved, moved);
+  memcpy(d->ctrl, command, m->nu * sizeof(double));
   error_jump = outer_jump;
   error_text = outer_text;
 }

@@ -288,8 +288,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         info = self._info(power, forward_reward, ctrl_cost, x_velocity, diverged)
         if self.version >= 1:
             out = self.sim.stepper.outputs
-            drawn = electrical_power(action, out.torque_sum[0] / max(int(out.completed[0]), 1),
-                                     power, self.config.mechanism)
+            drawn = electrical_power(
+                out.command_torque_sum[0] / max(int(out.completed[0]), 1), power,
+                self.config.mechanism)
             energy = float(energy_cost(drawn, self._energy_cost_weight))
             reward -= energy
             info["reward_energy"], info["electrical_power"] = -energy, drawn

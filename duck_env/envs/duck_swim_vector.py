@@ -170,9 +170,9 @@ class DuckSwimVectorEnv(VectorEnv):
         ctrl_cost[resetting] = 0.0
         rewards = forward - ctrl_cost
         if self.version >= 1:
-            drawn = electrical_power(actions, out.torque_sum
-                                     / np.maximum(out.completed, 1)[:, None], power,
-                                     self.config.mechanism)
+            drawn = electrical_power(
+                out.command_torque_sum / np.maximum(out.completed, 1)[:, None], power,
+                self.config.mechanism)
             drawn[resetting] = 0.0
             energy = energy_cost(drawn, self._energy_cost_weight)
             rewards = rewards - energy
