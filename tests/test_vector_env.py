@@ -157,3 +157,25 @@ def test_cgroup_quotas_cap_the_default_thread_count(tmp_path):
     membership.write_text("1:cpu:/\n0::/kubepods/pod1\n")
     quotas = _cgroup_cpu_quotas(root, membership)
     assert sorted(quotas) == [1.5, 4.0]  # available_cpus takes ceil(min) = 2
+
+
+def test_vector_env_names_its_arguments():
+    """API contract: a misspelt argument raises TypeError (as the single env does) instead
+    of passing silently; the autoreset mode is exposed and only NEXT_STEP is accepted;
+    ``max_episode_steps`` (what make_vec passes from a registry spec) ends the episode
+    after that many steps, as TimeLimit does on the single env."""
+    with pytest.raises(TypeError, match="energy_cost_weigth"):
+        DuckSwimV1VectorEnv(num_envs=1, energy_cost_weigth=0.1)
+    with pytest.raises(TypeError):
+        gym.make(ENV_ID, energy_cost_weigth=0.1)
+    venv = DuckSwimV1VectorEnv(num_envs=2, autoreset_mode="NextStep")
+    assert venv.autoreset_mode is gym.vector.AutoresetMode.NEXT_STEP
+    for mode in (gym.vector.AutoresetMode.SAME_STEP, "Disabled", "bogus"):
+        with pytest.raises(ValueError, match="autoreset_mode"):
+            DuckSwimV1VectorEnv(num_envs=1, autoreset_mode=mode)
+    venv = DuckSwimV1VectorEnv(num_envs=2, max_episode_steps=5)
+    venv.reset(seed=0)
+    truncations = [venv.step(np.zeros((2, 2)))[3].copy() for _ in range(5)]
+    assert not np.any(truncations[:4]) and truncations[4].all()
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        DuckSwimV1VectorEnv(num_envs=1, max_episode_steps=0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -10,11 +11,17 @@ import numpy as np
 from gymnasium import spaces, utils
 
 from duck_env.config import DuckConfig
-from duck_env.diagnostics import step_diagnostics
+from duck_env.envs.readout import (
+    first_row,
+    mean_electrical_power,
+    mean_power,
+    observe,
+    step_info,
+)
 from duck_env.model import ModelIndex
-from duck_env.observation import observation, observation_space, observation_structure
-from duck_env.servo import electrical_power
+from duck_env.observation import observation_space, observation_structure
 from duck_env.sim import DuckSim
+from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
@@ -59,24 +66,6 @@ def noisy_start(
     qpos[index.fin_a_qpos] += fin_noise
     qpos[index.fin_b_qpos] += fin_noise
     return qpos, rng.uniform(-scale, scale, nv)
-
-
-def reward_terms(
-    x_velocity: np.ndarray | float, actions: np.ndarray, forward_reward_weight: float,
-    ctrl_cost_weight: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(forward_reward, ctrl_cost)`` of one env or a batch: ``forward_reward_weight ×
-    x_velocity`` (m/s) and ``ctrl_cost_weight × Σ action²`` over the last axis; the reward
-    is their difference."""
-    forward = forward_reward_weight * np.asarray(x_velocity, dtype=np.float64)
-    return forward, ctrl_cost_weight * np.sum(np.square(actions), axis=-1)
-
-
-def energy_cost(power: np.ndarray, energy_cost_weight: float) -> np.ndarray:
-    """``energy_cost_weight × Σ max(P, 0)`` over the last axis of the servos' mean
-    electrical power ``power`` (W) in a control step (:func:`duck_env.servo.
-    electrical_power`; regenerated power is not recovered)."""
-    return energy_cost_weight * np.sum(np.maximum(power, 0.0), axis=-1)
 
 
 def episode_over(time: np.ndarray | float, episode_seconds: float, timestep: float):
@@ -143,7 +132,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     ``reward = forward_reward - ctrl_cost`` with ``forward_reward =
     forward_reward_weight * x_velocity`` (m/s of the hull along world x over the
     control step) and ``ctrl_cost = ctrl_cost_weight * sum(action²)``; both are in
-    ``info`` as ``reward_forward`` and ``reward_ctrl`` (the latter ≤ 0).
+    ``info`` as ``reward_forward`` and ``reward_ctrl`` (the latter ≤ 0). The env's
+    ``task`` (:class:`duck_env.tasks.SwimForward`) computes them from the stepper's
+    records, as the vector env's does.
 
     ## Starting State
     Hull at the origin, level and at rest; shafts vertical; fins folded at the buffer
@@ -216,8 +207,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.model, self.data = self.sim.model, self.sim.data
         self.frame_skip = int(frame_skip)
         self.episode_seconds = float(episode_seconds)
-        self._forward_reward_weight = forward_reward_weight
-        self._ctrl_cost_weight = ctrl_cost_weight
+        # what is asked of the vehicle (duck_env.tasks); v1 takes any task
+        self.task: Task = SwimForward(forward_reward_weight, ctrl_cost_weight)
+        self.task.bind(1)
         self._reset_noise_scale = reset_noise_scale
         self._exclude_current_positions_from_observation = (
             exclude_current_positions_from_observation
@@ -249,9 +241,13 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
 
     # Observation -----------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
-        data = self.data
-        return observation(self.sim.index, data.qpos, data.qvel, data.xpos, data.xmat,
-                           not self._exclude_current_positions_from_observation)
+        """The observation of the state the last call reached (the stepper's records),
+        then the task's entries."""
+        out = self.sim.stepper.outputs
+        obs = observe(out, self.sim.index, not self._exclude_current_positions_from_observation)
+        if self.task.observation_size:
+            obs = np.concatenate([obs, self.task.observation(out, self.sim.index)], axis=-1)
+        return obs[0]
 
     # Gymnasium API ---------------------------------------------------------------
     def reset(
@@ -260,61 +256,50 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         super().reset(seed=seed)
         self.sim.reset(*noisy_start(self.sim.config, self.sim.index, self._rest_qpos,
                                     self.model.nv, self._reset_noise_scale, self.np_random))
+        task_info = self.task.reset(0, self.np_random)
         self._last_obs = self._get_obs()
         if self.render_mode == "human":
             self.render()
-        info = self._info(np.zeros(2), 0.0, 0.0, 0.0, False)
-        if self.version >= 1:
-            info["reward_energy"], info["electrical_power"] = 0.0, np.zeros(2)
-        return self._last_obs, info
+        electrical = np.zeros((1, 2)) if self.version >= 1 else None
+        _, terms = self.task.rewards(self._step_result(np.zeros(1), np.zeros((1, 2)),
+                                                       electrical))
+        info = self._info(np.zeros(1), np.zeros((1, 2)), terms, electrical)
+        return self._last_obs, {**info, **task_info}
+
+    def _step_result(self, x_velocity: np.ndarray, actions: np.ndarray,
+                     electrical: np.ndarray | None) -> StepResult:
+        return StepResult(x_velocity, actions, electrical, self.sim.stepper.outputs,
+                          self.sim.index)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = check_action(action)
-        data, ix = self.data, self.sim.index
-        x_before = data.xpos[ix.hull_body, 0]
-        data.ctrl[:] = action
-        _, power, diverged = self.sim.advance(self.frame_skip, self.substep_callbacks)
+        out, hull = self.sim.stepper.outputs, self.sim.index.hull_body
+        x_before = out.xpos[0, hull, 0]
+        self.data.ctrl[:] = action
+        _, _, diverged = self.sim.advance(self.frame_skip, self.substep_callbacks)
         if diverged:
             obs = self._last_obs.copy()
-            x_velocity = 0.0
+            x_velocity = np.zeros(1)
         else:
             obs = self._get_obs()
-            x_velocity = (data.xpos[ix.hull_body, 0] - x_before) / self.dt
+            x_velocity = np.array([(out.xpos[0, hull, 0] - x_before) / self.dt])
         self._last_obs = obs
-        forward_reward, ctrl_cost = reward_terms(x_velocity, action, self._forward_reward_weight,
-                                                 self._ctrl_cost_weight)
-        reward = forward_reward - ctrl_cost
-        truncated = episode_over(data.time, self.episode_seconds, self.model.opt.timestep)
-        info = self._info(power, forward_reward, ctrl_cost, x_velocity, diverged)
-        if self.version >= 1:
-            out = self.sim.stepper.outputs
-            drawn = electrical_power(
-                out.command_torque_sum[0] / max(int(out.completed[0]), 1), power,
-                self.config.mechanism)
-            energy = float(energy_cost(drawn, self._energy_cost_weight))
-            reward -= energy
-            info["reward_energy"], info["electrical_power"] = -energy, drawn
+        electrical = mean_electrical_power(out, self.config.mechanism) if self.version >= 1 \
+            else None
+        step = self._step_result(x_velocity, action[None], electrical)
+        reward, terms = self.task.rewards(step)
+        terminated = diverged or bool(self.task.terminated(step)[0])
+        truncated = episode_over(out.time[0], self.episode_seconds, self.model.opt.timestep)
+        info = self._info(x_velocity, mean_power(out), terms, electrical)
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), diverged, bool(truncated and not diverged), info
+        return obs, float(reward[0]), terminated, bool(truncated and not terminated), info
 
-    def _info(
-        self, power: np.ndarray, forward_reward: float, ctrl_cost: float, x_velocity: float,
-        diverged: bool,
-    ) -> dict[str, Any]:
-        data, ix = self.data, self.sim.index
-        info = {
-            "time": float(data.time),
-            "x_position": float(data.xpos[ix.hull_body, 0]),
-            "y_position": float(data.xpos[ix.hull_body, 1]),
-            "x_velocity": float(x_velocity),
-            "reward_forward": float(forward_reward),
-            "reward_ctrl": -float(ctrl_cost),
-            "diverged": diverged,
-            "power": np.asarray(power, dtype=np.float64),
-        }
-        info.update(step_diagnostics(self.sim, self.version))
-        return info
+    def _info(self, x_velocity: np.ndarray, power: np.ndarray, terms: dict[str, np.ndarray],
+              electrical: np.ndarray | None) -> dict[str, Any]:
+        return first_row(step_info(self.sim.stepper.outputs, self.sim.index, self.version,
+                                   x_velocity=x_velocity, power=power, terms=terms,
+                                   electrical=electrical))
 
     # Rendering -------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
@@ -343,7 +328,9 @@ class DuckSwimV1Env(DuckSwimEnv):
     Everything of :class:`DuckSwimEnv` holds, with these defaults and ``info`` names:
 
     * ``config=DuckConfig()``: a Savöx SW-1212SG servo (2.45 N·m stall, 11.6 rad/s no-load
-      at 7.4 V) whose output torque is clamped to its torque-speed envelope; fins modelled
+      at 7.4 V) whose output torque is clamped to its torque-speed envelope, behind a drive
+      whose soft travel limit brakes the shaft before its end stops (near a stop the
+      applied command can differ from the action: ``info["servo_command"]``); fins modelled
       as hinged plates (circulation at the quarter chord, stall, the pair's shared added
       mass), which trail and fold on the recovery stroke; stiff stops on the fins and the
       shafts; a 1.25-ms physics step (``duck_env.config``).
@@ -357,6 +344,7 @@ class DuckSwimV1Env(DuckSwimEnv):
       (≤ 0): for gaits that trade speed for cost of transport.
     * ``info`` per mechanism (left, right): ``shaft_angle`` (rad), ``shaft_speed`` (rad/s),
       ``shaft_torque`` (N·m, the servo's output torque after the last substep),
+      ``servo_command`` (the command the drive applied in the last substep, in [-1, 1]),
       ``fin_angle`` (rad), ``fin_thrust`` (N, v0's ``fin_force``), ``stop_torque`` (N·m,
       v0's ``stop_force``, with ``stop_torque_bar`` and ``stop_torque_buffer``),
       ``shaft_stop_torque`` (N·m, the shaft's end stop), ``power`` (W, mechanical, mean over
@@ -368,7 +356,8 @@ class DuckSwimV1Env(DuckSwimEnv):
       strips let the added mass's Munk couple swing a trailing fin open); the servo is a
       real one's clamped torque-speed line instead of an ideal torque source (v0's PPO gait
       needed speeds and power the servo whose stall torque it borrowed does not have); the
-      stops hold at a finer physics step; the shaft range clears the hull; reset noise fits
+      stops hold at a finer physics step, and the drive brakes before the shaft's end stops
+      instead of knocking into them; the shaft range clears the hull; reset noise fits
       a vehicle that swims at cm/s; info names say what they hold, and report the servo's
       torque, speed and electrical power. See ``docs/physics.md``.
     * v0: initial release (still registered, unchanged: :class:`DuckSwimEnv`).
@@ -391,6 +380,7 @@ class DuckSwimV1Env(DuckSwimEnv):
         camera_name: str | None = None,
         backend: str | None = None,
         energy_cost_weight: float = 0.0,
+        task: Task | None = None,
     ):
         config = DuckConfig() if config is None else config
         if frame_skip is None:
@@ -403,19 +393,25 @@ class DuckSwimV1Env(DuckSwimEnv):
         utils.EzPickle.__init__(
             self, config, frame_skip, episode_seconds, forward_reward_weight, ctrl_cost_weight,
             reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
-            height, camera_name, backend, energy_cost_weight,
+            height, camera_name, backend, energy_cost_weight, task,
         )
-        self._energy_cost_weight = check_energy_cost_weight(energy_cost_weight)
+        self.task = v1_task(task, forward_reward_weight, ctrl_cost_weight, energy_cost_weight)
+        self.task.bind(1)
+        self.observation_space = with_task_entries(self.observation_space, self.task)
 
 
 CONTROL_STEP = 0.02  # s: v1's control period, whatever the physics step
 
 
-def check_energy_cost_weight(value: float) -> float:
-    """``value`` as a float; ``ValueError`` unless finite and >= 0 (s/m per W)."""
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value >= 0):
-        raise ValueError(f"energy_cost_weight must be finite and >= 0, got {value!r}")
-    return float(value)
+def v1_task(task: Task | None, forward_reward_weight: float, ctrl_cost_weight: float,
+            energy_cost_weight: float) -> Task:
+    """A copy of ``task`` (each env keeps its own state), or ``SwimForward`` of the
+    weights; ``TypeError`` for what is not a :class:`~duck_env.tasks.Task`."""
+    if task is None:
+        return SwimForward(forward_reward_weight, ctrl_cost_weight, energy_cost_weight)
+    if not isinstance(task, Task):
+        raise TypeError(f"task must be a duck_env.tasks.Task, got {type(task).__name__}")
+    return copy.deepcopy(task)
 
 
 def control_frame_skip(config: DuckConfig) -> int:

@@ -24,28 +24,36 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
-from duck_env.diagnostics import recorded_diagnostics
 from duck_env.envs.duck_swim import (
-    check_energy_cost_weight,
     check_env_arguments,
     control_frame_skip,
-    energy_cost,
     episode_over,
     noisy_start,
-    reward_terms,
+    v1_task,
 )
-from duck_env.observation import observation, observation_space, observation_structure
-from duck_env.servo import electrical_power
+from duck_env.envs.readout import (
+    hull_x,
+    mean_electrical_power,
+    mean_power,
+    observe,
+    step_info,
+)
+from duck_env.observation import observation_space, observation_structure
+from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
 
 
 class DuckSwimVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~duck_env.envs.duck_swim.DuckSwimEnv` in one process.
 
-    Arguments are those of ``DuckSwimEnv`` (``render_mode`` is not supported), plus
-    ``num_envs``, ``num_threads`` (threads of the compiled kernel; default: the CPUs this
-    process may use, at most ``num_envs``) and ``backend`` (``"auto"``, ``"c"`` or
-    ``"numpy"``; default ``DUCK_ENV_BACKEND``). Actions are (num_envs, 2); observations
-    (num_envs, 18 or 21).
+    Arguments are those of ``DuckSwimEnv`` (``render_mode`` must be ``None``; ``width``,
+    ``height`` and ``camera_name`` are accepted for the same call to work on both, and
+    unused), plus ``num_envs``, ``num_threads`` (threads of the compiled kernel; default:
+    the CPUs this process may use, at most ``num_envs``), ``backend`` (``"auto"``, ``"c"``
+    or ``"numpy"``; default ``DUCK_ENV_BACKEND``), ``max_episode_steps`` (what
+    ``gymnasium.make_vec`` passes from the registry: the episode then also ends after that
+    many steps, as ``TimeLimit`` does on the single env) and ``autoreset_mode`` (only
+    ``NEXT_STEP``; anything else raises). Any other argument raises ``TypeError``.
+    Actions are (num_envs, 2); observations (num_envs, 18 or 21).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -64,38 +72,64 @@ class DuckSwimVectorEnv(VectorEnv):
         render_mode: str | None = None,
         num_threads: int | None = None,
         backend: str | None = None,
-        **_: Any,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ):
         if render_mode is not None:
             raise ValueError("render_mode is not supported by the native vector env; use "
                              "vectorization_mode='sync' or render a single DuckSwimEnv")
+        if autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.NEXT_STEP.value):
+            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not supported by the native "
+                             f"vector env, which resets next step (AutoresetMode.NEXT_STEP); "
+                             f"SB3 users get same-step resets from agents.native_vec_env")
         config = DuckConfig.v0() if config is None else config
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
                             forward_reward_weight, ctrl_cost_weight)
+        if max_episode_steps is not None:
+            if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
+                raise ValueError(f"max_episode_steps must be an integer >= 1 or None, got "
+                                 f"{max_episode_steps!r}")
+            # Gymnasium's TimeLimit on the single env: whichever ends the episode first
+            episode_seconds = min(episode_seconds,
+                                  max_episode_steps * frame_skip * config.timestep)
         if num_threads is None:
             num_threads = min(available_cpus(), int(num_envs)) if num_envs >= 1 else 1
         self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads, backend=backend)
         self.config, self.num_envs = config, int(num_envs)
         self.frame_skip, self.episode_seconds = int(frame_skip), float(episode_seconds)
-        self._forward_reward_weight = forward_reward_weight
-        self._ctrl_cost_weight = ctrl_cost_weight
+        self._use_task(SwimForward(forward_reward_weight, ctrl_cost_weight))
         self._reset_noise_scale = reset_noise_scale
         self._include_position = not exclude_current_positions_from_observation
         self.render_mode = None
-        self.single_observation_space = observation_space(self._include_position,
-                                                          self.episode_seconds)
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._set_observation_space()
         self.observation_structure = observation_structure(self._include_position)
         self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._last_obs = np.zeros((self.num_envs,) + self.single_observation_space.shape)
 
     @property
     def dt(self) -> float:
         """Control step (s): ``frame_skip`` × ``config.timestep``."""
         return self.config.timestep * self.frame_skip
+
+    def _use_task(self, task: Task) -> None:
+        self.task = task
+        task.bind(self.num_envs)
+
+    def _set_observation_space(self) -> None:
+        self.single_observation_space = with_task_entries(
+            observation_space(self._include_position, self.episode_seconds), self.task)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._last_obs = np.zeros((self.num_envs,) + self.single_observation_space.shape)
+
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """``AutoresetMode.NEXT_STEP`` (also in ``metadata``, where Gymnasium reads it)."""
+        return self.metadata["autoreset_mode"]
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """``name`` of a sub-env, once per sub-env (as SyncVectorEnv's ``get_attr``); the
@@ -116,19 +150,23 @@ class DuckSwimVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list has {len(seeds)} entries, num_envs={self.num_envs}")
+        task_infos = []
         for i, s in enumerate(seeds):
             if s is not None:
                 self._rngs[i] = seeding.np_random(s)[0]
-            self._reset_one(i)
+            task_infos.append(self._reset_one(i))
         self._autoreset[:] = False
         obs = self._observe()
         self._last_obs[:] = obs
-        zeros = np.zeros(self.num_envs)
-        info = self._info(np.zeros((self.num_envs, 2)), zeros, zeros, zeros)
-        if self.version >= 1:
-            mask = np.ones(self.num_envs, bool)
-            info.update(reward_energy=zeros, _reward_energy=mask,
-                        electrical_power=np.zeros((self.num_envs, 2)), _electrical_power=mask)
+        n = self.num_envs
+        electrical = np.zeros((n, 2)) if self.version >= 1 else None
+        _, terms = self.task.rewards(self._step_result(np.zeros(n), np.zeros((n, 2)),
+                                                       electrical))
+        info = self._info(np.zeros(n), np.zeros((n, 2)), terms, electrical)
+        mask = np.ones(n, dtype=bool)
+        for key in task_infos[0]:  # the task's draws, in Gymnasium's vector form
+            info[key] = np.array([entry[key] for entry in task_infos])
+            info[f"_{key}"] = mask
         return obs, info
 
     def reset_at(self, ids: np.ndarray) -> np.ndarray:
@@ -141,10 +179,16 @@ class DuckSwimVectorEnv(VectorEnv):
         self._last_obs[ids] = obs[ids]
         return obs
 
-    def _reset_one(self, i: int) -> None:
+    def _reset_one(self, i: int) -> dict[str, float]:
+        """Reset sub-env ``i`` (the vehicle's draws, then the task's); the task's info."""
         batch = self.batch
         self.batch.reset(i, *noisy_start(self.config, batch.index, batch.rest_qpos(),
                                          batch.model.nv, self._reset_noise_scale, self._rngs[i]))
+        return self.task.reset(i, self._rngs[i])
+
+    def _step_result(self, x_velocity: np.ndarray, actions: np.ndarray,
+                     electrical: np.ndarray | None) -> StepResult:
+        return StepResult(x_velocity, actions, electrical, self.batch.outputs, self.batch.index)
 
     def step(
         self, actions: np.ndarray
@@ -155,60 +199,44 @@ class DuckSwimVectorEnv(VectorEnv):
         for i in resetting:
             self._reset_one(i)
         running = np.flatnonzero(~self._autoreset)
-        x_before = out.xpos[:, ix.hull_body, 0].copy()
+        x_before = hull_x(out, ix)
         batch.advance(None if len(running) == self.num_envs else running, self.frame_skip,
                       actions)
-        power = out.power_sum / np.maximum(out.completed, 1)[:, None]
+        power = mean_power(out)
         obs = self._observe()
         diverged = out.diverged.astype(bool)
         obs[diverged] = self._last_obs[diverged]
         x_velocity = np.zeros(self.num_envs)
         moved = (out.xpos[running, ix.hull_body, 0] - x_before[running]) / self.dt
         x_velocity[running] = np.where(diverged[running], 0.0, moved)
-        forward, ctrl_cost = reward_terms(x_velocity, actions, self._forward_reward_weight,
-                                          self._ctrl_cost_weight)
-        ctrl_cost[resetting] = 0.0
-        rewards = forward - ctrl_cost
-        if self.version >= 1:
-            drawn = electrical_power(
-                out.command_torque_sum / np.maximum(out.completed, 1)[:, None], power,
-                self.config.mechanism)
-            drawn[resetting] = 0.0
-            energy = energy_cost(drawn, self._energy_cost_weight)
-            rewards = rewards - energy
-        terminated = diverged & ~self._autoreset
+        electrical = mean_electrical_power(out, self.config.mechanism) if self.version >= 1 \
+            else None
+        acted = actions.copy()  # a sub-env reset in this call did not act: it pays nothing
+        acted[resetting] = 0.0
+        if electrical is not None:
+            electrical[resetting] = 0.0
+        step = self._step_result(x_velocity, acted, electrical)
+        rewards, terms = self.task.rewards(step)
+        terminated = (diverged | self.task.terminated(step)) & ~self._autoreset
         truncated = episode_over(out.time, self.episode_seconds, self.config.timestep)
         truncated &= ~terminated
         truncated[resetting] = False
-        info = self._info(power, forward, ctrl_cost, x_velocity)
-        if self.version >= 1:
-            mask = np.ones(self.num_envs, bool)
-            info.update(reward_energy=-energy, _reward_energy=mask, electrical_power=drawn,
-                        _electrical_power=mask)
+        info = self._info(x_velocity, power, terms, electrical)
         self._last_obs[:] = obs
         self._autoreset = terminated | truncated
         return obs, rewards, terminated, truncated, info
 
     def _observe(self) -> np.ndarray:
-        out = self.batch.outputs
-        return observation(self.batch.index, out.qpos, out.qvel, out.xpos, out.xmat,
-                           self._include_position)
+        out, ix = self.batch.outputs, self.batch.index
+        obs = observe(out, ix, self._include_position)
+        if self.task.observation_size:
+            obs = np.concatenate([obs, self.task.observation(out, ix)], axis=-1)
+        return obs
 
-    def _info(self, power, forward, ctrl_cost, x_velocity) -> dict[str, Any]:
-        ix, n, out = self.batch.index, self.num_envs, self.batch.outputs
-        info = {
-            "time": out.time.copy(),
-            "x_position": out.xpos[:, ix.hull_body, 0].copy(),
-            "y_position": out.xpos[:, ix.hull_body, 1].copy(),
-            "x_velocity": np.asarray(x_velocity, dtype=np.float64),
-            "reward_forward": np.asarray(forward, dtype=np.float64),
-            "reward_ctrl": -np.asarray(ctrl_cost, dtype=np.float64),
-            "diverged": out.diverged.astype(bool),
-            "power": power,
-            # forces read 0 for a sub-env reset this step or diverged: the stepper's rule
-            **recorded_diagnostics(out, ix, version=self.version),
-        }
-        mask = np.ones(n, dtype=bool)
+    def _info(self, x_velocity, power, terms, electrical) -> dict[str, Any]:
+        info = step_info(self.batch.outputs, self.batch.index, self.version,
+                         x_velocity=x_velocity, power=power, terms=terms, electrical=electrical)
+        mask = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}
 
 
@@ -281,6 +309,7 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
         num_threads: int | None = None,
         backend: str | None = None,
         energy_cost_weight: float = 0.0,
+        task: Task | None = None,
         **kwargs: Any,
     ):
         config = DuckConfig() if config is None else config
@@ -290,4 +319,6 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
                          ctrl_cost_weight, reset_noise_scale,
                          exclude_current_positions_from_observation, render_mode, num_threads,
                          backend, **kwargs)
-        self._energy_cost_weight = check_energy_cost_weight(energy_cost_weight)
+        self._use_task(v1_task(task, forward_reward_weight, ctrl_cost_weight,
+                               energy_cost_weight))
+        self._set_observation_space()

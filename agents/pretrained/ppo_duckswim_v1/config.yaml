@@ -29,4 +29,4 @@ hyperparams:
   ent_coef: 0.0
   clip_range: 0.2
 command: duck-train --export agents/pretrained/ppo_duckswim_v1
-num_timesteps: 1000000
+num_timesteps: 920000

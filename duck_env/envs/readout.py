@@ -1,0 +1,77 @@
+"""Observations and ``info`` of a batch of vehicles, read off the stepper's records.
+
+The records (:class:`duck_env.stepping.StepOutputs`) are the envs' one source of state:
+the single env is a batch of one over them, the vector env a batch of N, so both observe,
+reward and report through these functions. Arrays have a leading batch axis.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from duck_env.config import MechanismConfig
+from duck_env.diagnostics import recorded_diagnostics
+from duck_env.model import ModelIndex
+from duck_env.observation import observation
+from duck_env.servo import electrical_power
+from duck_env.stepping import StepOutputs
+
+
+def observe(outputs: StepOutputs, index: ModelIndex, include_position: bool) -> np.ndarray:
+    """Observations (N, 18 or 21) of every simulation, as recorded after its last call."""
+    return observation(index, outputs.qpos, outputs.qvel, outputs.xpos, outputs.xmat,
+                       include_position)
+
+
+def hull_x(outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
+    """Hull position along world x (N,) (m), a copy."""
+    return outputs.xpos[:, index.hull_body, 0].copy()
+
+
+def mean_power(outputs: StepOutputs) -> np.ndarray:
+    """Mean shaft mechanical power (N, 2) (W) over each simulation's last call."""
+    return outputs.power_sum / np.maximum(outputs.completed, 1)[:, None]
+
+
+def mean_electrical_power(outputs: StepOutputs, mechanism: MechanismConfig) -> np.ndarray:
+    """Mean electrical power (N, 2) (W) each servo drew over the last call
+    (:func:`duck_env.servo.electrical_power`)."""
+    completed = np.maximum(outputs.completed, 1)[:, None]
+    return electrical_power(outputs.command_torque_sum / completed, mean_power(outputs),
+                            mechanism)
+
+
+def step_info(
+    outputs: StepOutputs, index: ModelIndex, version: int, *, x_velocity: np.ndarray,
+    power: np.ndarray, terms: dict[str, np.ndarray], electrical: np.ndarray | None,
+) -> dict[str, np.ndarray]:
+    """The per-step ``info`` of every simulation, each entry (N,) or (N, 2): clock and hull
+    position, ``x_velocity`` (m/s), the reward ``terms``, the divergence flag, mechanical
+    ``power`` (W) and, where given, ``electrical`` power (W), then the recorded
+    diagnostics (:func:`duck_env.diagnostics.recorded_diagnostics`). ``version`` 0 gives
+    DuckSwim-v0's keys."""
+    info: dict[str, Any] = {
+        "time": outputs.time.copy(),
+        "x_position": outputs.xpos[:, index.hull_body, 0].copy(),
+        "y_position": outputs.xpos[:, index.hull_body, 1].copy(),
+        "x_velocity": np.asarray(x_velocity, dtype=np.float64),
+        "reward_forward": terms["reward_forward"],
+        "reward_ctrl": terms["reward_ctrl"],
+        "diverged": outputs.diverged.astype(bool),
+        "power": power,
+        # forces read 0 for a simulation reset or diverged in this call: the stepper's rule
+        **recorded_diagnostics(outputs, index, version=version),
+    }
+    for name, value in terms.items():
+        info.setdefault(name, value)
+    if electrical is not None:
+        info["electrical_power"] = electrical
+    return info
+
+
+def first_row(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    """A batch-of-one ``info`` as a single env's: (1,) entries as Python scalars, (1, k)
+    entries as (k,) arrays."""
+    return {key: value[0].item() if value.ndim == 1 else value[0] for key, value in info.items()}
