@@ -17,7 +17,10 @@ pair's shared added mass), stops that hold. ``DuckConfig.v0()`` is the vehicle o
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
+
+import numpy as np
 
 FIN_MODES = ("passive", "locked_open", "locked_closed")
 FIN_MODELS = ("plate", "isolated_strips")
@@ -51,6 +54,31 @@ def _check_range(
         lb = "(" if low_open else "["
         hb = ")" if high_open or math.isinf(high) else "]"
         raise ValueError(f"{label}={value!r} is outside the allowed range {lb}{low}, {high}{hb}")
+
+
+def _coerce_fields(owner: str, cfg: object) -> None:
+    """Check each field's type against its annotation and store numbers as Python floats
+    (NumPy scalars included), so every range check sees a float: ``ValueError`` naming
+    the field otherwise (a string, ``None`` or a list where a number belongs)."""
+    for f in fields(cfg):  # type: ignore[arg-type]
+        value, label = getattr(cfg, f.name), f"{owner}.{f.name}" if owner else f.name
+        kind = str(f.type)
+        if kind in ("float", "float | None"):
+            if value is None and kind == "float | None":
+                continue
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                allowed = "a real number or None" if "None" in kind else "a real number"
+                raise ValueError(f"{label} must be {allowed}, got {value!r}")
+            object.__setattr__(cfg, f.name, float(value))
+        elif kind == "bool":
+            if not isinstance(value, (bool, np.bool_)):
+                raise ValueError(f"{label} must be True or False, got {value!r}")
+            object.__setattr__(cfg, f.name, bool(value))
+        elif kind == "str" and not isinstance(value, str):
+            raise ValueError(f"{label} must be a string, got {value!r}")
+        elif kind in ("HullConfig", "MechanismConfig", "StopConfig") and \
+                type(value).__name__ != kind:
+            raise ValueError(f"{label} must be a {kind}, got {type(value).__name__}")
 
 
 def _check_positive(owner: str, cfg: object, skip: tuple[str, ...] = ()) -> None:
@@ -88,6 +116,7 @@ class HullConfig:
     (potential flow). Strip integration gives pitch and yaw added inertia too."""
 
     def __post_init__(self) -> None:
+        _coerce_fields("hull", self)
         _check_positive("hull", self, skip=("buoyancy_offset",))
         if self.mass is not None:
             _check_range("hull", "mass", self.mass, 0.0, low_open=True)
@@ -220,6 +249,7 @@ class MechanismConfig:
     ``fin_model="plate"`` only."""
 
     def __post_init__(self) -> None:
+        _coerce_fields("mechanism", self)
         _check_positive("mechanism", self, skip=(
             "mount_x", "no_load_speed", "fin_lift_slope", "fin_model",
             "travel_limit_deceleration"))
@@ -294,6 +324,7 @@ class StopConfig:
     """Shaft end stop damping ratio."""
 
     def __post_init__(self) -> None:
+        _coerce_fields("stops", self)
         _check_positive("stops", self)
         _check_range("stops", "open_angle", self.open_angle, 0.0, math.pi / 2, low_open=True)
         _check_range(
@@ -325,6 +356,7 @@ class DuckConfig:
     stops: StopConfig = field(default_factory=StopConfig)
 
     def __post_init__(self) -> None:
+        _coerce_fields("", self)
         _check_range("", "rho", self.rho, 0.0, low_open=True)
         _check_range("", "fin_mass", self.fin_mass, 0.0, low_open=True)
         _check_range("", "gravity", self.gravity, 0.0)

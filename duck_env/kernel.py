@@ -146,7 +146,7 @@ def _mujoco_library() -> Path:
 
 def cache_dir() -> Path:
     """Folder of the compiled kernels."""
-    if "DUCK_ENV_CACHE" in os.environ:
+    if os.environ.get("DUCK_ENV_CACHE", "").strip():  # empty: unset, not the current folder
         return Path(os.environ["DUCK_ENV_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "duck_env"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from duck_env import DuckConfig, HullConfig, MechanismConfig, StopConfig
@@ -108,3 +109,22 @@ def test_config_is_frozen():
     cfg = DuckConfig()
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.rho = 1025.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("value", ["1000", None, [1000.0], np.float32(-1.0), np.int64(0),
+                                   True, float("nan")])
+def test_every_kind_of_bad_number_is_rejected(value):
+    """Validation holds for any input type, not only Python floats: strings, None, lists,
+    booleans and out-of-range NumPy scalars raise a ValueError naming the field."""
+    with pytest.raises(ValueError, match="rho"):
+        DuckConfig(rho=value)
+    with pytest.raises(ValueError, match="mechanism.torque_limit"):
+        MechanismConfig(torque_limit=value)
+
+
+def test_numpy_scalars_are_stored_as_floats():
+    """A valid NumPy scalar is checked like a float and stored as one (so configs compare,
+    hash and serialize the same whatever type built them)."""
+    cfg = DuckConfig(rho=np.float32(1025.0), gravity=np.int64(10))
+    assert type(cfg.rho) is float and cfg.rho == 1025.0 and type(cfg.gravity) is float
+    assert DuckConfig(rho=np.float64(1025.0)) == DuckConfig(rho=1025.0)

@@ -642,3 +642,12 @@ def test_pool_runs_each_chunk_once_when_thread_counts_alternate(monkeypatch, tmp
     for batch in (small, big):
         assert np.array_equal(batch.outputs.time, reference.outputs.time)
         assert np.array_equal(batch.outputs.qpos, reference.outputs.qpos)
+
+
+def test_empty_cache_variable_means_the_default_folder(monkeypatch, tmp_path):
+    """DUCK_ENV_CACHE="" is unset, not the current folder (where a build would litter)."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("DUCK_ENV_CACHE", "")
+    assert kernel.cache_dir() == tmp_path / "duck_env"
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path / "mine"))
+    assert kernel.cache_dir() == tmp_path / "mine"

@@ -179,3 +179,20 @@ def test_vector_env_names_its_arguments():
     assert not np.any(truncations[:4]) and truncations[4].all()
     with pytest.raises(ValueError, match="max_episode_steps"):
         DuckSwimV1VectorEnv(num_envs=1, max_episode_steps=0)
+
+
+def test_bad_batches_are_rejected_before_anything_changes():
+    """Input contract: a transposed (2, N) action batch raises instead of scrambling the
+    sub-envs' actions; reset_at with an id out of range raises before resetting any
+    sub-env; a frame_skip the kernel's C int cannot hold is refused."""
+    venv = DuckSwimV1VectorEnv(num_envs=3)
+    venv.reset(seed=0)
+    venv.step(np.full((3, 2), 0.5))
+    with pytest.raises(ValueError, match=r"shape \(3, 2\)"):
+        venv.step(np.zeros((2, 3)))
+    before = venv.batch.outputs.qpos.copy()
+    with pytest.raises(IndexError, match="reset_at"):
+        venv.reset_at(np.array([2, -1]))
+    assert np.array_equal(venv.batch.outputs.qpos, before)
+    with pytest.raises(ValueError, match="frame_skip"):
+        DuckSwimV1VectorEnv(num_envs=1, frame_skip=2**31)

@@ -32,6 +32,9 @@ DEFAULT_CAMERA_CONFIG = {
 }
 
 
+MAX_FRAME_SKIP = 2**31 - 1  # substeps per call: a C int in the kernel
+
+
 def check_env_arguments(
     config: DuckConfig, frame_skip: int, episode_seconds: float, reset_noise_scale: float,
     forward_reward_weight: float, ctrl_cost_weight: float,
@@ -39,8 +42,9 @@ def check_env_arguments(
     """Raise ``ValueError`` naming the first invalid env argument and its allowed range."""
     if not isinstance(config, DuckConfig):
         raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
-    if not (isinstance(frame_skip, (int, np.integer)) and frame_skip >= 1):
-        raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+    if not (isinstance(frame_skip, (int, np.integer)) and 1 <= frame_skip <= MAX_FRAME_SKIP):
+        raise ValueError(f"frame_skip must be an integer in [1, {MAX_FRAME_SKIP}], got "
+                         f"{frame_skip!r}")
     if not (np.isfinite(episode_seconds) and episode_seconds > 0):
         raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
     if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):

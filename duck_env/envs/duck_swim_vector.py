@@ -172,6 +172,11 @@ class DuckSwimVectorEnv(VectorEnv):
     def reset_at(self, ids: np.ndarray) -> np.ndarray:
         """Reset sub-envs ``ids`` now (same-step autoreset, as SB3 expects) and return the
         whole batch's observations; their pending next-step autoreset is cancelled."""
+        ids = np.asarray(ids)
+        if ids.size and (not np.issubdtype(ids.dtype, np.integer) or ids.min() < 0
+                         or ids.max() >= self.num_envs):
+            raise IndexError(f"reset_at ids must be integers in [0, {self.num_envs - 1}], "
+                             f"got {ids.tolist()}")
         for i in ids:
             self._reset_one(i)
         self._autoreset[ids] = False
@@ -244,9 +249,8 @@ def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
     """Actions as float64 (num_envs, 2) clipped to [-1, 1]; ``ValueError`` naming the
     first sub-env whose action is NaN or inf, or if misshaped."""
     actions = np.asarray(actions, dtype=np.float64)
-    if actions.size != 2 * num_envs:
+    if actions.shape != (num_envs, 2):  # a transposed (2, N) batch would scramble sub-envs
         raise ValueError(f"actions must have shape ({num_envs}, 2), got {actions.shape}")
-    actions = actions.reshape(num_envs, 2)
     finite = np.isfinite(actions).all(axis=1)
     if not finite.all():
         i = int(np.flatnonzero(~finite)[0])
