@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="any config entry, e.g. normalize.norm_reward=false")
     parser.add_argument("--run-dir", type=Path, default=None,
                         help="run folder (default runs/<algo>_duckswim_<v>_seed<seed>_<time>)")
+    parser.add_argument("--init-from", type=Path, default=None, metavar="POLICY_DIR",
+                        help="start from this policy's weights and observation statistics "
+                             "(e.g. agents/pretrained/ppo_duckswim_v1) instead of afresh")
     parser.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
                         help="continue this run from its newest checkpoint (its config.yaml "
                              "is used; only --total-timesteps may change)")
@@ -74,6 +77,8 @@ def resolved_config(args: argparse.Namespace) -> dict:
     for key in ("env_id", "total_timesteps", "seed", "n_envs", "vec_env", "checkpoint_freq"):
         if getattr(args, key) is not None:
             overrides[key] = getattr(args, key)
+    if args.init_from is not None:
+        overrides["init_from"] = str(args.init_from)
     if args.eval_freq is not None:
         overrides.setdefault("eval", {})["freq"] = args.eval_freq
     if args.eval_episodes is not None:

@@ -34,6 +34,7 @@ import copy
 import csv
 import json
 import os
+import pickle
 import platform
 import re
 import shutil
@@ -72,6 +73,9 @@ COMMON_DEFAULTS: dict[str, Any] = {
     "env_kwargs": {},
     "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10},
     "checkpoint_freq": 50_000,
+    # warm start: a policy folder (model.zip + vecnormalize.pkl) whose weights and
+    # observation statistics the run starts from (rl-zoo's --trained-agent); null: fresh
+    "init_from": None,
 }
 
 ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -191,6 +195,10 @@ def validate_config(config: dict[str, Any]) -> None:
         raise ValueError(f"env_id must be one of {[duck_env.ENV_ID, duck_env.ENV_ID_V0]}, "
                          f"got {config['env_id']!r}")
     build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
+    init_from = config.get("init_from")
+    if init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
+        raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
+                         f"{init_from!r}")
 
 
 def _dataclass_from_dict(cls: type, values: dict[str, Any]):
@@ -552,6 +560,8 @@ def train(
         model = algo_cls(env=venv, seed=config["seed"], device=config["device"],
                          tensorboard_log=str(run_dir / "tb"), verbose=verbose,
                          **algo_kwargs(config))
+        if config.get("init_from") is not None:
+            warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
     SavePolicyDir, DistanceEvalCallback, Checkpoint = _callbacks_module()
     t0 = time.time()
@@ -615,6 +625,23 @@ def train(
     if final_eval:
         summary["eval"] = final_evaluation(run_dir, config)
     return summary
+
+
+def warm_start(model: Any, venv: Any, folder: Path) -> None:
+    """Start ``model`` from the policy in ``folder``: its network weights (SB3's
+    ``set_parameters``) and, for a ``VecNormalize`` ``venv``, its observation statistics.
+    The return statistics start afresh: the new run's reward may differ (an energy term)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model.set_parameters(str(folder / MODEL_FILE), exact_match=True, device=model.device)
+    if venv is not None:
+        stats = folder / VECNORM_FILE
+        if not stats.exists():
+            raise FileNotFoundError(f"init_from: no {VECNORM_FILE} in {folder}")
+        with open(stats, "rb") as handle:
+            saved: VecNormalize = pickle.load(handle)
+        venv.obs_rms = copy.deepcopy(saved.obs_rms)
+    print(f"Starting from the policy in {folder}")
 
 
 def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:

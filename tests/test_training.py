@@ -145,3 +145,40 @@ def test_native_vec_env_matches_dummy_in_training_setup():
                 assert info_a["episode"]["r"] == pytest.approx(info_b["episode"]["r"], abs=1e-6)
                 assert info_a["episode"]["l"] == info_b["episode"]["l"]
     assert episodes == 4
+
+
+def test_init_from_starts_at_the_given_policy(tmp_path):
+    """Warm start (rl-zoo's --trained-agent): the new model starts with the given policy's
+    network weights and observation statistics (its return statistics afresh, for a
+    reward that may differ); a folder without a model is refused."""
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import MODEL_FILE, warm_start
+
+    source = tmp_path / "source"
+    run(["--total-timesteps", "512", "--run-dir", str(tmp_path / "a"), "--export", str(source),
+         "--hp", "n_steps=128", "--hp", "batch_size=64", "--env-id", "duck_env/DuckSwim-v0",
+         *SMOKE])
+    saved = PPO.load(source / MODEL_FILE)
+    with open(source / "vecnormalize.pkl", "rb") as handle:
+        stats = pickle.load(handle)
+    venv = VecNormalize(_sb3_env(), gamma=0.9999)
+    fresh = PPO("MlpPolicy", venv, seed=1)
+    warm_start(fresh, venv, source)
+    for (name, a), (_, b) in zip(fresh.policy.state_dict().items(),
+                                 saved.policy.state_dict().items(), strict=True):
+        assert torch.equal(a, b), name
+    assert np.array_equal(venv.obs_rms.mean, stats.obs_rms.mean)
+    assert venv.ret_rms.count != stats.ret_rms.count  # the return statistics start afresh
+    with pytest.raises(ValueError, match="init_from"):
+        resolve_config(None, None, {"init_from": str(tmp_path)})
+
+
+def _sb3_env():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    return DummyVecEnv([lambda: gym.make(ENV_ID, episode_seconds=2.0)])

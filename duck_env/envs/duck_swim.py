@@ -85,7 +85,7 @@ def check_action(action: np.ndarray) -> np.ndarray:
         raise ValueError(f"action must have shape (2,), got {action.shape}")
     if not np.isfinite(action).all():
         raise ValueError(f"action must be finite (allowed range [-1, 1]), got {action}")
-    return np.clip(action, -1.0, 1.0)
+    return np.minimum(np.maximum(action, -1.0), 1.0)  # np.clip, without its dispatch cost
 
 
 class DuckSwimEnv(gym.Env, utils.EzPickle):
@@ -288,13 +288,14 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             obs = self._get_obs()
             x_velocity = np.array([(out.xpos[0, hull, 0] - x_before) / self.dt])
         self._last_obs = obs
-        electrical = mean_electrical_power(out, self.config.mechanism) if self.version >= 1 \
-            else None
+        power = mean_power(out)
+        electrical = mean_electrical_power(out, self.config.mechanism, power) \
+            if self.version >= 1 else None
         step = self._step_result(x_velocity, action[None], electrical)
         reward, terms = self.task.rewards(step)
         terminated = diverged or bool(self.task.terminated(step)[0])
         truncated = episode_over(out.time[0], self.episode_seconds, self.model.opt.timestep)
-        info = self._info(x_velocity, mean_power(out), terms, electrical)
+        info = self._info(x_velocity, power, terms, electrical)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward[0]), terminated, bool(truncated and not terminated), info

@@ -214,8 +214,8 @@ class DuckSwimVectorEnv(VectorEnv):
         x_velocity = np.zeros(self.num_envs)
         moved = (out.xpos[running, ix.hull_body, 0] - x_before[running]) / self.dt
         x_velocity[running] = np.where(diverged[running], 0.0, moved)
-        electrical = mean_electrical_power(out, self.config.mechanism) if self.version >= 1 \
-            else None
+        electrical = mean_electrical_power(out, self.config.mechanism, power) \
+            if self.version >= 1 else None
         acted = actions.copy()  # a sub-env reset in this call did not act: it pays nothing
         acted[resetting] = 0.0
         if electrical is not None:

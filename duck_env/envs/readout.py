@@ -35,12 +35,13 @@ def mean_power(outputs: StepOutputs) -> np.ndarray:
     return outputs.power_sum / np.maximum(outputs.completed, 1)[:, None]
 
 
-def mean_electrical_power(outputs: StepOutputs, mechanism: MechanismConfig) -> np.ndarray:
+def mean_electrical_power(outputs: StepOutputs, mechanism: MechanismConfig,
+                          power: np.ndarray | None = None) -> np.ndarray:
     """Mean electrical power (N, 2) (W) each servo drew over the last call
-    (:func:`duck_env.servo.electrical_power`)."""
+    (:func:`duck_env.servo.electrical_power`); ``power``: :func:`mean_power`, if known."""
     completed = np.maximum(outputs.completed, 1)[:, None]
-    return electrical_power(outputs.command_torque_sum / completed, mean_power(outputs),
-                            mechanism)
+    power = mean_power(outputs) if power is None else power
+    return electrical_power(outputs.command_torque_sum / completed, power, mechanism)
 
 
 def step_info(
