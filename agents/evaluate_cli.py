@@ -171,7 +171,7 @@ def _finite(value):
 
 
 def _env_assignments(items: list[str]) -> dict:
-    from agents.training import build_env_kwargs, parse_assignment, set_path
+    from agents.settings import build_env_kwargs, parse_assignment, set_path
 
     kwargs: dict = {}
     for text in items:

@@ -40,7 +40,6 @@ import re
 import shutil
 import sys
 import time
-from dataclasses import fields, is_dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -50,15 +49,19 @@ import numpy as np
 import yaml
 
 import duck_env
-from duck_env import DuckConfig, HullConfig, MechanismConfig, StopConfig
-
-CONFIG_FILE = "config.yaml"
-MODEL_FILE = "model.zip"
-VECNORM_FILE = "vecnormalize.pkl"
-EVAL_LOG = "eval_log.csv"
-EVAL_LOG_FIELDS = (
-    "timesteps", "mean_return", "std_return", "mean_distance", "std_distance", "wall_s",
+from agents.run_files import (
+    CONFIG_FILE,
+    EVAL_LOG,
+    MODEL_FILE,
+    VECNORM_FILE,
+    append_eval_log,
+    latest_checkpoint,
+    read_config,
+    read_eval_log,
+    save_policy_dir,
+    write_config,
 )
+from agents.settings import build_env_kwargs, parse_assignment, set_path
 
 COMMON_DEFAULTS: dict[str, Any] = {
     "env_id": duck_env.ENV_ID,
@@ -135,26 +138,6 @@ def default_config(algo: str = "ppo") -> dict[str, Any]:
     return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
 
 
-def parse_assignment(text: str) -> tuple[list[str], Any]:
-    """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value)."""
-    if "=" not in text:
-        raise ValueError(f"expected KEY=VALUE, got {text!r}")
-    key, value = text.split("=", 1)
-    path = [part for part in key.strip().split(".") if part]
-    if not path:
-        raise ValueError(f"empty key in {text!r}")
-    return path, yaml.safe_load(value) if value.strip() else None
-
-
-def set_path(config: dict, path: list[str], value: Any) -> None:
-    node = config
-    for part in path[:-1]:
-        if not isinstance(node.get(part), dict):
-            node[part] = {}
-        node = node[part]
-    node[path[-1]] = value
-
-
 def resolve_config(
     algo: str | None = None,
     yaml_path: str | os.PathLike | None = None,
@@ -201,44 +184,7 @@ def validate_config(config: dict[str, Any]) -> None:
                          f"{init_from!r}")
 
 
-def _dataclass_from_dict(cls: type, values: dict[str, Any]):
-    nested = {"hull": HullConfig, "mechanism": MechanismConfig, "stops": StopConfig}
-    known = {f.name for f in fields(cls)}
-    unknown = set(values) - known
-    if unknown:
-        raise ValueError(f"unknown {cls.__name__} fields: {sorted(unknown)}")
-    kwargs = {}
-    for key, value in values.items():
-        if cls is DuckConfig and key in nested and isinstance(value, dict):
-            value = _dataclass_from_dict(nested[key], value)
-        kwargs[key] = value
-    return cls(**kwargs)
 
-
-def build_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """``gymnasium.make`` kwargs from the config's (a ``config`` dict becomes a DuckConfig)."""
-    kwargs = dict(env_kwargs or {})
-    if isinstance(kwargs.get("config"), dict):
-        kwargs["config"] = _dataclass_from_dict(DuckConfig, kwargs["config"])
-    return kwargs
-
-
-def _jsonable(value: Any) -> Any:
-    if is_dataclass(value):
-        return {f.name: _jsonable(getattr(value, f.name)) for f in fields(value)}
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value  # yaml.safe_dump writes inf as .inf and reads it back as a float
-
-
-def write_config(config: dict[str, Any], path: Path) -> None:
-    path.write_text(yaml.safe_dump(_jsonable(config), sort_keys=False))
-
-
-def read_config(path: Path) -> dict[str, Any]:
-    return yaml.safe_load(Path(path).read_text())
 
 
 # ---------------------------------------------------------------------------------------
@@ -330,90 +276,6 @@ def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
-# ---------------------------------------------------------------------------------------
-# Callbacks
-# ---------------------------------------------------------------------------------------
-def _callbacks_module():
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
-
-    class SavePolicyDir(BaseCallback):
-        """On a new best evaluation: write model + VecNormalize + config into a folder."""
-
-        def __init__(self, folder: Path, config: dict[str, Any]):
-            super().__init__()
-            self.folder, self.config = Path(folder), config
-
-        def _on_step(self) -> bool:
-            save_policy_dir(self.model, self.folder, self.config)
-            return True
-
-    class DistanceEvalCallback(EvalCallback):
-        """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m)
-        and appends every evaluation to ``<run>/eval_log.csv``."""
-
-        def __init__(self, *args, csv_path: Path, t0: float, **kwargs):
-            super().__init__(*args, **kwargs)
-            self.csv_path, self.t0 = Path(csv_path), t0
-            self._distances: list[float] = []
-
-        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
-            super()._log_success_callback(locals_, globals_)
-            if locals_["done"]:
-                # The hull starts at x = 0; the final step's info holds its end position.
-                self._distances.append(float(locals_["info"]["x_position"]))
-                self.logger.record("eval/distance_30s", float(np.mean(self._distances)))
-
-        def _on_step(self) -> bool:
-            self._distances = []
-            keep_going = super()._on_step()
-            if self._distances:
-                returns = self.evaluations_results[-1] if self.evaluations_results else [
-                    self.last_mean_reward]
-                append_eval_log(self.csv_path, {
-                    "timesteps": self.num_timesteps,
-                    "mean_return": float(np.mean(returns)),
-                    "std_return": float(np.std(returns)),
-                    "mean_distance": float(np.mean(self._distances)),
-                    "std_distance": float(np.std(self._distances)),
-                    "wall_s": round(time.time() - self.t0, 1),
-                })
-            return keep_going
-
-    class Checkpoint(CheckpointCallback):
-        """CheckpointCallback (model + VecNormalize together) keeping only the newest
-        replay buffer (SAC's is hundreds of MB)."""
-
-        def _on_step(self) -> bool:
-            keep_going = super()._on_step()
-            if self.save_replay_buffer and self.n_calls % self.save_freq == 0:
-                newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
-                for old in Path(self.save_path).glob(f"{self.name_prefix}_replay_buffer_*.pkl"):
-                    if old != newest:
-                        old.unlink()
-            return keep_going
-
-    return SavePolicyDir, DistanceEvalCallback, Checkpoint
-
-
-def append_eval_log(path: Path, row: dict[str, Any]) -> None:
-    new = not path.exists()
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=EVAL_LOG_FIELDS)
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-
-
-def read_eval_log(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Columns of ``eval_log.csv`` as arrays (empty arrays if the file is missing)."""
-    path = Path(path)
-    if not path.exists():
-        return {key: np.zeros(0) for key in EVAL_LOG_FIELDS}
-    with path.open() as handle:
-        rows = list(csv.DictReader(handle))
-    return {key: np.array([float(r[key]) for r in rows]) for key in EVAL_LOG_FIELDS}
-
-
 def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
     """On resume: drop evaluations made after the checkpoint (a killed run may have some),
     keep the earlier ones in ``eval_log.csv`` and ``evaluations.npz``, and the best score."""
@@ -435,46 +297,9 @@ def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
         eval_cb.evaluations_length = data["ep_lengths"][keep].tolist()
 
 
-def save_policy_dir(model: Any, folder: Path, config: dict[str, Any]) -> None:
-    """``model.zip`` + ``vecnormalize.pkl`` + ``config.yaml``: what ``load_policy`` reads."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    model.save(folder / MODEL_FILE)
-    vecnorm = model.get_vec_normalize_env()
-    if vecnorm is not None:
-        vecnorm.save(str(folder / VECNORM_FILE))
-    write_config({**config, "num_timesteps": int(model.num_timesteps)}, folder / CONFIG_FILE)
-
-
 # ---------------------------------------------------------------------------------------
 # Training
 # ---------------------------------------------------------------------------------------
-_CKPT = re.compile(r"rl_model_(\d+)_steps\.zip$")
-
-
-def latest_checkpoint(run_dir: Path) -> tuple[int, Path, Path | None, Path | None] | None:
-    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest checkpoint."""
-    folder = Path(run_dir) / "checkpoints"
-    found = [(int(m.group(1)), p) for p in folder.glob("rl_model_*_steps.zip")
-             if (m := _CKPT.search(p.name))]
-    # (A finished run's final/ counts too, if newer than its last checkpoint.)
-    if not found:
-        return None
-    steps, model_path = max(found)
-    vecnorm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
-    buffer = folder / f"rl_model_replay_buffer_{steps}_steps.pkl"
-    final = Path(run_dir) / "final"
-    if (final / CONFIG_FILE).exists() and (final / MODEL_FILE).exists():
-        final_steps = int(read_config(final / CONFIG_FILE).get("num_timesteps", 0))
-        if final_steps > steps:  # a finished run being extended: start from its end
-            vecnorm_final = final / VECNORM_FILE
-            return (final_steps, final / MODEL_FILE,
-                    vecnorm_final if vecnorm_final.exists() else None,
-                    buffer if buffer.exists() else None)
-    return (steps, model_path, vecnorm if vecnorm.exists() else None,
-            buffer if buffer.exists() else None)
-
-
 def default_run_dir(config: dict[str, Any], root: str | os.PathLike = "runs") -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     version = config["env_id"].rsplit("-", 1)[-1]
@@ -563,7 +388,8 @@ def train(
         if config.get("init_from") is not None:
             warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
-    SavePolicyDir, DistanceEvalCallback, Checkpoint = _callbacks_module()
+    from agents.callbacks import Checkpoint, DistanceEvalCallback, SavePolicyDir
+
     t0 = time.time()
     eval_cb = DistanceEvalCallback(
         eval_venv,

@@ -379,6 +379,13 @@ class DuckConfig:
         _ = self.hull_mass  # raises if neutral buoyancy is impossible
 
     @classmethod
+    def from_dict(cls, values: dict) -> DuckConfig:
+        """A config from a nested dict of fields (``{"rho": 1025, "mechanism":
+        {"torque_limit": 2.0}}``, as a YAML file gives); ``ValueError`` naming unknown
+        fields."""
+        return _from_dict(cls, values, "")
+
+    @classmethod
     def v0(cls) -> DuckConfig:
         """The vehicle of ``DuckSwim-v0``, unchanged since its release: an ideal torque
         source of the SW-1210SG's stall torque, fins as isolated Morison strips with no
@@ -433,3 +440,21 @@ class DuckConfig:
     def total_mass(self) -> float:
         """Mass of the whole vehicle (kg)."""
         return self.hull_mass + 2 * self.mechanism.shaft_mass + 4 * self.fin_mass
+
+
+def _from_dict(cls: type, values: dict, owner: str):
+    if not isinstance(values, dict):
+        raise ValueError(f"{owner or 'config'} must be a mapping of fields, got "
+                         f"{type(values).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} fields: {unknown}")
+    nested = {"hull": HullConfig, "mechanism": MechanismConfig, "stops": StopConfig}
+    kwargs = {}
+    for key, value in values.items():
+        if cls is DuckConfig and key in nested and isinstance(value, dict):
+            value = _from_dict(nested[key], value, key)
+        kwargs[key] = value
+    return cls(**kwargs)
+

@@ -3,8 +3,9 @@
 Prints env steps/s of ``duck_env/DuckSwim-v1`` (``--env-id`` for another) under a constant
 action (compiled kernel,
 and the NumPy backend), raw ``mj_step`` substeps/s of the same compiled model with
-hydrodynamics off, a ``DuckSim`` substep with hydrodynamics on, and env steps/s of
-Gymnasium's ``Swimmer-v5``, with ratios. Each figure is the best of ``--repeats``
+hydrodynamics off, a ``DuckSim`` substep with hydrodynamics on, a whole control step's
+substeps in one stepper call with no env around it (the most a single env could reach),
+and env steps/s of Gymnasium's ``Swimmer-v5``, with ratios. Each figure is the best of ``--repeats``
 interleaved rounds (the machine is noisy).
 
 ``--vector 1 16 64 256`` adds a table of vector envs: the native batched env and raw
@@ -31,7 +32,7 @@ import numpy as np
 
 import duck_env  # registers the envs
 from duck_env import DuckSim
-from duck_env.envs.duck_swim_vector import available_cpus
+from duck_env.cpus import available_cpus
 
 
 def _rate(fn, n: int) -> float:
@@ -238,11 +239,17 @@ def main(argv: list[str] | None = None) -> None:
         for _ in range(n):
             hydro.step()
 
+    def kernel_steps(n: int) -> None:  # a control step's substeps in one call, no env
+        stepper, frame_skip = hydro.stepper, duck.frame_skip
+        for _ in range(n):
+            stepper.advance(None, frame_skip)
+
     timed = {
         "duck_env": (lambda n: duck_env_steps(n, duck), args.steps),
         "duck_env_numpy": (lambda n: duck_env_steps(n, duck_numpy), args.steps // 4),
         "raw_mj_step": (raw_steps, substeps),
         "duck_substep": (hydro_steps, substeps),
+        "kernel_control_step": (kernel_steps, args.steps),
         "swimmer_v5": (lambda n: swimmer_steps(n, swimmer), args.steps),
     }
     best = dict.fromkeys(timed, 0.0)
@@ -256,11 +263,15 @@ def main(argv: list[str] | None = None) -> None:
         "duck_env_steps_per_s": best["duck_env"],
         "duck_env_steps_per_s_numpy_backend": best["duck_env_numpy"],
         "duck_substeps_per_s_with_hydro": best["duck_substep"],
+        "kernel_control_steps_per_s": best["kernel_control_step"],
         "raw_mj_step_per_s_hydro_off": best["raw_mj_step"],
         "swimmer_v5_steps_per_s": best["swimmer_v5"],
         "frame_skip": frame_skip,
         "timestep_s": duck.config.timestep,
         "ratio_env_to_swimmer": best["duck_env"] / best["swimmer_v5"],
+        # the most a single env could reach with no Python at all
+        "ratio_kernel_floor_to_swimmer": best["kernel_control_step"] / best["swimmer_v5"],
+        "share_of_env_step_in_kernel": best["duck_env"] / best["kernel_control_step"],
         "ratio_env_compiled_to_numpy": best["duck_env"] / best["duck_env_numpy"],
         "ratio_env_substeps_to_raw": best["duck_env"] * frame_skip / best["raw_mj_step"],
         "ratio_hydro_substep_to_raw": best["duck_substep"] / best["raw_mj_step"],

@@ -128,3 +128,17 @@ def test_numpy_scalars_are_stored_as_floats():
     cfg = DuckConfig(rho=np.float32(1025.0), gravity=np.int64(10))
     assert type(cfg.rho) is float and cfg.rho == 1025.0 and type(cfg.gravity) is float
     assert DuckConfig(rho=np.float64(1025.0)) == DuckConfig(rho=1025.0)
+
+
+def test_config_from_a_nested_dict():
+    """A YAML-shaped dict (an rl-zoo hyperparameter file's env_kwargs) builds the same
+    DuckConfig as the dataclasses, in the envs too; unknown fields are named."""
+    import gymnasium as gym
+
+    values = {"rho": 1025.0, "mechanism": {"torque_limit": 2.0}, "stops": {"open_angle": 1.5}}
+    expected = DuckConfig(rho=1025.0, mechanism=MechanismConfig(torque_limit=2.0),
+                          stops=StopConfig(open_angle=1.5))
+    assert DuckConfig.from_dict(values) == expected
+    assert gym.make("duck_env/DuckSwim-v1", config=values).unwrapped.config == expected
+    with pytest.raises(ValueError, match="unknown MechanismConfig fields: \\['torq'\\]"):
+        DuckConfig.from_dict({"mechanism": {"torq": 1.0}})

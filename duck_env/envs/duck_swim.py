@@ -32,6 +32,17 @@ DEFAULT_CAMERA_CONFIG = {
 }
 
 
+def as_config(config: DuckConfig | dict | None, default: Callable[[], DuckConfig]) -> Any:
+    """``config`` as a DuckConfig: ``None`` gives ``default()``, a nested dict of fields
+    (what a YAML file such as an rl-zoo hyperparameter file holds) goes through
+    ``DuckConfig.from_dict``; anything else is returned for the argument check to refuse."""
+    if config is None:
+        return default()
+    if isinstance(config, dict):
+        return DuckConfig.from_dict(config)
+    return config
+
+
 MAX_FRAME_SKIP = 2**31 - 1  # substeps per call: a C int in the kernel
 
 
@@ -198,7 +209,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
             height, camera_name, backend,
         )
-        config = DuckConfig.v0() if config is None else config
+        config = as_config(config, DuckConfig.v0)
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
                             forward_reward_weight, ctrl_cost_weight)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -387,7 +398,7 @@ class DuckSwimV1Env(DuckSwimEnv):
         energy_cost_weight: float = 0.0,
         task: Task | None = None,
     ):
-        config = DuckConfig() if config is None else config
+        config = as_config(config, DuckConfig)
         if frame_skip is None:
             frame_skip = control_frame_skip(config)
         super().__init__(

@@ -11,9 +11,6 @@ draws); Gymnasium 1.x next-step autoreset; ``info`` in Gymnasium's vector form.
 
 from __future__ import annotations
 
-import math
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,7 +21,9 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.batch import BatchDuckSim
 from duck_env.config import DuckConfig
+from duck_env.cpus import available_cpus
 from duck_env.envs.duck_swim import (
+    as_config,
     check_env_arguments,
     control_frame_skip,
     episode_over,
@@ -85,7 +84,7 @@ class DuckSwimVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode={autoreset_mode!r} is not supported by the native "
                              f"vector env, which resets next step (AutoresetMode.NEXT_STEP); "
                              f"SB3 users get same-step resets from agents.native_vec_env")
-        config = DuckConfig.v0() if config is None else config
+        config = as_config(config, DuckConfig.v0)
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
                             forward_reward_weight, ctrl_cost_weight)
         if max_episode_steps is not None:
@@ -259,40 +258,6 @@ def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
     return np.clip(actions, -1.0, 1.0)
 
 
-def available_cpus() -> int:
-    """CPUs this process may use: its affinity mask, capped by the cgroup v2 CPU quotas
-    of its cgroup and the cgroups above it (containers often limit CPU time without
-    hiding the cores). cgroup v1 quotas are not read."""
-    try:
-        count = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        count = os.cpu_count() or 1
-    for quota in _cgroup_cpu_quotas():
-        count = min(count, max(1, math.ceil(quota)))
-    return count
-
-
-def _cgroup_cpu_quotas(root: Path = Path("/sys/fs/cgroup"),
-                       membership: Path = Path("/proc/self/cgroup")) -> list[float]:
-    """CPU quotas (in CPUs) on the path from this process's cgroup v2 to the root."""
-    try:
-        lines = membership.read_text().splitlines()
-        own = next(line.split("::", 1)[1] for line in lines if line.startswith("0::"))
-    except (OSError, StopIteration):
-        own = "/"
-    folder, quotas = root / own.lstrip("/"), []
-    while True:
-        try:
-            limit, period = (folder / "cpu.max").read_text().split()[:2]
-            if limit != "max":
-                quotas.append(int(limit) / int(period))
-        except (OSError, ValueError):
-            pass
-        if folder == root or root not in folder.parents:
-            return quotas
-        folder = folder.parent
-
-
 class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
     """``num_envs`` copies of :class:`~duck_env.envs.duck_swim.DuckSwimV1Env` in one process
     (v1's defaults and ``info`` names; otherwise as :class:`DuckSwimVectorEnv`)."""
@@ -316,7 +281,7 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
         task: Task | None = None,
         **kwargs: Any,
     ):
-        config = DuckConfig() if config is None else config
+        config = as_config(config, DuckConfig)
         if frame_skip is None:
             frame_skip = control_frame_skip(config)
         super().__init__(num_envs, config, frame_skip, episode_seconds, forward_reward_weight,

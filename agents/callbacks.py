@@ -1,0 +1,80 @@
+"""stable-baselines3 callbacks of ``duck-train``: policy folders on a new best, evaluations
+with the distance swum, checkpoints that keep one replay buffer."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+
+from agents.run_files import append_eval_log, save_policy_dir
+
+
+class SavePolicyDir(BaseCallback):
+    """On a new best evaluation: write model + VecNormalize + config into a folder."""
+
+    def __init__(self, folder: Path, config: dict[str, Any]):
+        super().__init__()
+        self.folder, self.config = Path(folder), config
+
+    def _on_step(self) -> bool:
+        save_policy_dir(self.model, self.folder, self.config)
+        return True
+
+
+class DistanceEvalCallback(EvalCallback):
+    """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m),
+    appends every evaluation to ``<run>/eval_log.csv`` and, when the output is not a
+    terminal (a log file, CI), prints one line per evaluation, since the progress bar
+    shows nothing there."""
+
+    def __init__(self, *args, csv_path: Path, t0: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.csv_path, self.t0 = Path(csv_path), t0
+        self._distances: list[float] = []
+
+    def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
+        super()._log_success_callback(locals_, globals_)
+        if locals_["done"]:
+            # The hull starts at x = 0; the final step's info holds its end position.
+            self._distances.append(float(locals_["info"]["x_position"]))
+            self.logger.record("eval/distance_30s", float(np.mean(self._distances)))
+
+    def _on_step(self) -> bool:
+        self._distances = []
+        keep_going = super()._on_step()
+        if self._distances:
+            returns = self.evaluations_results[-1] if self.evaluations_results else [
+                self.last_mean_reward]
+            row = {
+                "timesteps": self.num_timesteps,
+                "mean_return": float(np.mean(returns)),
+                "std_return": float(np.std(returns)),
+                "mean_distance": float(np.mean(self._distances)),
+                "std_distance": float(np.std(self._distances)),
+                "wall_s": round(time.time() - self.t0, 1),
+            }
+            append_eval_log(self.csv_path, row)
+            if not sys.stdout.isatty():
+                print(f"eval at {row['timesteps']:,} steps ({row['wall_s']:.0f} s): return "
+                      f"{row['mean_return']:.1f}, 30-s distance {row['mean_distance']:.3f} m",
+                      flush=True)
+        return keep_going
+
+
+class Checkpoint(CheckpointCallback):
+    """CheckpointCallback (model + VecNormalize together) keeping only the newest
+    replay buffer (SAC's is hundreds of MB)."""
+
+    def _on_step(self) -> bool:
+        keep_going = super()._on_step()
+        if self.save_replay_buffer and self.n_calls % self.save_freq == 0:
+            newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+            for old in Path(self.save_path).glob(f"{self.name_prefix}_replay_buffer_*.pkl"):
+                if old != newest:
+                    old.unlink()
+        return keep_going
