@@ -5,10 +5,20 @@
 "duck_env:duck_env/DuckSwim-v1")`` imports this package first, so it needs no prior import.
 """
 
-from gymnasium.envs.registration import register, registry
+import os
+import sys
 
-from duck_env.config import DuckConfig, HullConfig, MechanismConfig, StopConfig
-from duck_env.sim import DuckSim, SimulationDiverged
+# Headless Linux (no X11 or Wayland display): render off-screen with EGL unless the user
+# chose a backend, or imported MuJoCo already (it reads MUJOCO_GL once, at import).
+if (sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ
+        and "mujoco" not in sys.modules
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))):
+    os.environ["MUJOCO_GL"] = "egl"
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+from duck_env.config import DuckConfig, HullConfig, MechanismConfig, StopConfig  # noqa: E402
+from duck_env.sim import DuckSim, SimulationDiverged  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -410,3 +410,13 @@ def test_electrical_power_of_a_dc_motor():
     for bad in (-1.0, float("nan"), "1"):
         with pytest.raises(ValueError, match="energy_cost_weight"):
             gym.make(ENV_ID, energy_cost_weight=bad)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X11/Wayland check is Linux's")
+def test_human_render_without_a_display_raises_a_clear_error(monkeypatch):
+    """Failure contract: render_mode='human' with no display raises a catchable
+    RuntimeError naming the fixes, instead of GLFW aborting the process on reset()."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="needs a display.*rgb_array.*Xvfb"):
+        gym.make(ENV_ID, render_mode="human")

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import copy
+import os
+import sys
 from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces, utils
 
@@ -30,6 +33,22 @@ DEFAULT_CAMERA_CONFIG = {
     "azimuth": 140.0,
     "lookat": np.array([0.0, 0.0, -0.08]),
 }
+
+
+def check_can_render(render_mode: str) -> None:
+    """``RuntimeError`` naming the fix where ``human`` rendering would abort the process
+    (GLFW asserts without a display, killing Python with no catchable error)."""
+    if render_mode != "human" or not sys.platform.startswith("linux"):
+        return
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError(
+            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset). "
+            "Headless: use render_mode='rgb_array' (MUJOCO_GL=egl) or run under Xvfb "
+            "(xvfb-run python ...)")
+    if os.environ.get("MUJOCO_GL", "glfw") != "glfw":
+        raise RuntimeError(
+            f"render_mode='human' opens a GLFW window, but MUJOCO_GL="
+            f"{os.environ['MUJOCO_GL']!r}; unset it (or set MUJOCO_GL=glfw) for a window")
 
 
 def as_config(config: DuckConfig | dict | None, default: Callable[[], DuckConfig]) -> Any:
@@ -216,6 +235,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
             )
+        if render_mode is not None:
+            check_can_render(render_mode)  # before GLFW can abort the process
 
         self.sim = DuckSim(config, backend=backend)
         self.config = config
@@ -323,13 +344,21 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             gym.logger.warn("render() called without a render_mode; pass render_mode to make().")
             return None
         if self.mujoco_renderer is None:
+            check_can_render(self.render_mode)
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
             self.mujoco_renderer = MujocoRenderer(
                 self.model, self.data, DEFAULT_CAMERA_CONFIG, self.width, self.height,
                 camera_name=self.camera_name,
             )
-        return self.mujoco_renderer.render(self.render_mode)
+        try:
+            return self.mujoco_renderer.render(self.render_mode)
+        except (mujoco.FatalError, AttributeError, ImportError, RuntimeError) as error:
+            raise RuntimeError(
+                f"render_mode={self.render_mode!r} failed ({error}). Off-screen rendering "
+                f"needs an OpenGL backend: set MUJOCO_GL=egl (Debian: libegl1 libegl-mesa0 "
+                f"libgl1-mesa-dri) or MUJOCO_GL=osmesa before MuJoCo is imported "
+                f"(now: MUJOCO_GL={os.environ.get('MUJOCO_GL')!r})") from error
 
     def close(self) -> None:
         if self.mujoco_renderer is not None:
