@@ -387,6 +387,11 @@ class DuckSwimV1Env(DuckSwimEnv):
       ``info["electrical_power"]`` = u·ω0·τ̄ (``duck_env.servo``: mechanical power plus
       copper loss; a stalled servo draws τ_s·ω0), reported as ``info["reward_energy"]``
       (≤ 0): for gaits that trade speed for cost of transport.
+    * ``task`` (default ``None``: :class:`duck_env.tasks.SwimForward` of the three weights):
+      any :class:`duck_env.tasks.Task`, which then sets the reward, its ``info`` terms,
+      extra observation entries and termination (``docs/extending.md``).
+    * ``config`` may also be a nested dict of :class:`~duck_env.config.DuckConfig` fields
+      (``{"mechanism": {"torque_limit": 2.0}}``, as a YAML file gives).
     * ``info`` per mechanism (left, right): ``shaft_angle`` (rad), ``shaft_speed`` (rad/s),
       ``shaft_torque`` (N·m, the servo's output torque after the last substep),
       ``servo_command`` (the command the drive applied in the last substep, in [-1, 1]),
