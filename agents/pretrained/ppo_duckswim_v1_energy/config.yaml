@@ -19,6 +19,7 @@ eval:
   episodes: 3
   final_episodes: 10
 checkpoint_freq: 50000
+init_from: agents/pretrained/ppo_duckswim_v1_energy at git 3ef12ea
 hyperparams:
   policy: MlpPolicy
   n_steps: 1024
@@ -29,5 +30,6 @@ hyperparams:
   n_epochs: 10
   ent_coef: 0.0
   clip_range: 0.2
-command: duck-train --env energy_cost_weight=0.05 --export agents/pretrained/ppo_duckswim_v1_energy
-num_timesteps: 840000
+command: duck-train --init-from <agents/pretrained/ppo_duckswim_v1_energy at git 3ef12ea>
+  --env energy_cost_weight=0.05 --export agents/pretrained/ppo_duckswim_v1_energy
+num_timesteps: 480000
