@@ -120,13 +120,15 @@ class SwimForward(Task):
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """``(reward (n,), terms)`` of one control step; each term is (n,)."""
+        # (ndarray methods rather than np.sum: a single env calls this every 20 ms)
         forward = self.forward_reward_weight * np.asarray(step.x_velocity, dtype=np.float64)
-        ctrl_cost = self.ctrl_cost_weight * np.sum(np.square(step.actions), axis=-1)
+        actions = np.asarray(step.actions)
+        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
         reward = forward - ctrl_cost
         terms = {"reward_forward": forward, "reward_ctrl": -ctrl_cost}
         if step.electrical_power is not None:
-            energy = self.energy_cost_weight * np.sum(
-                np.maximum(step.electrical_power, 0.0), axis=-1)
+            energy = self.energy_cost_weight * np.maximum(step.electrical_power, 0.0).sum(
+                axis=-1)
             reward = reward - energy
             terms["reward_energy"] = -energy
         return reward, terms

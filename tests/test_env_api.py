@@ -130,11 +130,14 @@ def test_out_of_range_action_is_clipped(make_env):
         {"reset_noise_scale": -0.1},
         {"ctrl_cost_weight": np.nan},
         {"render_mode": "video"},
-        {"config": {"rho": 1000.0}},
+        {"config": {"rhoo": 1000.0}},
+        {"config": "water"},
+        {"frame_skip": 2**31},
     ],
 )
 def test_bad_kwargs_raise(kwargs):
-    """Contract: invalid constructor arguments raise ValueError."""
+    """Contract: invalid constructor arguments raise ValueError (a config dict with an
+    unknown field, or a config that is neither a DuckConfig nor a dict, included)."""
     with warnings.catch_warnings(), pytest.raises(ValueError):
         warnings.simplefilter("ignore")  # gym.make's own warning about render_mode
         gym.make(ENV_ID, **kwargs)
