@@ -161,7 +161,9 @@ def resolve_config(
     return config
 
 
-def validate_config(config: dict[str, Any]) -> None:
+def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
+    """``ValueError`` naming the first invalid setting; ``starting``: the run starts now
+    (its ``init_from`` folder must then exist; a resumed run no longer needs it)."""
     if config["algo"] not in ALGO_DEFAULTS:
         raise ValueError(f"algo={config['algo']!r} is not one of {sorted(ALGO_DEFAULTS)}")
     for key in ("total_timesteps", "n_envs", "checkpoint_freq"):
@@ -179,7 +181,7 @@ def validate_config(config: dict[str, Any]) -> None:
                          f"got {config['env_id']!r}")
     build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
     init_from = config.get("init_from")
-    if init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
+    if starting and init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
         raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
                          f"{init_from!r}")
 
@@ -348,7 +350,7 @@ def train(
             raise FileExistsError(f"{run_dir} already holds a run; use --resume or another dir")
         run_dir.mkdir(parents=True, exist_ok=True)
         ckpt = None
-    validate_config(config)
+    validate_config(config, starting=not resume)
     config = {**config, "command": command or config.get("command")}
     write_config(config, config_path)
 

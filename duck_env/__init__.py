@@ -9,9 +9,8 @@ import os
 import sys
 
 # Headless Linux (no X11 or Wayland display): render off-screen with EGL unless the user
-# chose a backend, or imported MuJoCo already (it reads MUJOCO_GL once, at import).
+# chose a backend (Gymnasium's renderer reads MUJOCO_GL when it is first built).
 if (sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ
-        and "mujoco" not in sys.modules
         and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))):
     os.environ["MUJOCO_GL"] = "egl"
 

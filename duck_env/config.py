@@ -177,7 +177,7 @@ class MechanismConfig:
     stall torque through the gear train). A speed loop of gain ``travel_limit_gain`` does
     it by capping the command: u ≤ (τ_s·ω/ω0 + K·(√(2ad) − ω))/τ_s towards the + stop,
     the mirror image towards the − stop; away from the stops (for full command, beyond
-    ω0²/2a ≈ 13° of them) the command passes unchanged, so the paper's ±60° drive never
+    ~16° of them) the command passes unchanged, so the paper's ±60° drive never
     meets it. 300 rad/s² is a third of what the stalled servo can decelerate the open fin
     pair at (τ_s / 2.8e-3 kg·m²). ``None``: no soft limit (v0)."""
     travel_limit_time: float = 0.005

@@ -166,7 +166,9 @@ def _optimization_flags() -> list[str]:
     return shlex.split(os.environ.get("DUCK_ENV_CFLAGS", "-O3"))
 
 
-_FIXED_FLAGS = ("-std=gnu11", "-fPIC", "-shared")
+# -ffp-contract=off: no fused multiply-adds (GCC fuses by default where the CPU has them,
+# e.g. aarch64 or -march=native), so the kernel rounds exactly as the NumPy reference
+_FIXED_FLAGS = ("-std=gnu11", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def _build_command(source: Path, output: Path, library: Path) -> list[str]:

@@ -60,8 +60,8 @@ def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.nda
     Towards the + stop the shaft may move at most ω_max = √(2·a·d + (aT)²) − aT with
     d = φ_high − φ (braking at a, ending linearly as d/T); the drive
     caps u at the value whose torque τ_s·u − τ_s·ω/ω0 is the speed loop's K·(ω_max − ω),
-    and mirrors it towards the − stop. Far from the stops the caps lie beyond ±1 and
-    ``command`` passes bit for bit.
+    mirrors it towards the − stop, and keeps the result in [-1, 1]. Far from the stops
+    the caps lie beyond ±1 and ``command`` passes bit for bit.
     """
     command = np.asarray(command, dtype=np.float64)
     if limit.deceleration <= 0.0:
@@ -73,7 +73,9 @@ def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.nda
     towards_low = at - np.sqrt(2.0 * a * np.maximum(angle - limit.low, 0.0) + at * at)
     high = (back + limit.gain * (towards_high - speed)) / limit.torque_limit
     low = (back + limit.gain * (towards_low - speed)) / limit.torque_limit
-    return np.maximum(np.minimum(command, high), low)
+    # then the command range [-1, 1], where MuJoCo's ctrlrange clamps it anyway
+    capped = np.maximum(np.minimum(command, high), low)
+    return np.maximum(np.minimum(capped, 1.0), -1.0)
 
 
 def electrical_power(mean_command_torque: np.ndarray, mean_mechanical: np.ndarray,

@@ -247,7 +247,7 @@ class NumpyStepper(Stepper):
 
     def _advance(self, ids, nsub, ctrl, hydrodynamics):
         out, datas_all = self.outputs, self.datas
-        actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
+        actuators = self.index.actuators
         ids = range(len(datas_all)) if ids is None else ids.tolist()
         if ctrl is not None:
             for i in ids:
@@ -258,6 +258,16 @@ class NumpyStepper(Stepper):
         out.command_torque_sum[ids] = 0.0
         for i in ids:
             out.command[i] = commands[i][actuators]
+        try:
+            self._substeps(ids, nsub, hydrodynamics, commands)
+        finally:  # as the kernel: data.ctrl holds the caller's command between calls
+            for i in ids:
+                datas_all[i].ctrl[:] = commands[i]
+
+    def _substeps(self, ids: list[int], nsub: int, hydrodynamics: bool,
+                  commands: dict[int, np.ndarray]) -> None:
+        out, datas_all = self.outputs, self.datas
+        actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
         active = [i for i in ids if not out.diverged[i]]
         state = None
         for _ in range(nsub):
@@ -296,7 +306,6 @@ class NumpyStepper(Stepper):
             if out.diverged[i] != MUJOCO_ERROR:
                 moved = out.completed[i] > 0 and not out.diverged[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
-            datas_all[i].ctrl[:] = commands[i]
 
     def _limit_travel(self, data: mujoco.MjData, command: np.ndarray) -> None:
         """Put the drive's command for the coming substep into ``data.ctrl``."""

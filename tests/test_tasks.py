@@ -92,3 +92,36 @@ def test_a_task_is_copied_per_env_and_checked():
     with pytest.raises(TypeError, match="task"):
         gym.make(ENV_ID, task="forward")
     assert isinstance(gym.make(ENV_ID).unwrapped.task, SwimForward)
+
+
+class BonusEveryStep(SwimEitherWay):
+    """SwimEitherWay plus a constant bonus of 1 per step."""
+
+    def rewards(self, step):
+        reward, terms = super().rewards(step)
+        return reward + 1.0, {**terms, "reward_alive": np.ones_like(reward)}
+
+
+def test_the_vector_env_autoreset_step_pays_nothing_and_reports_the_draws():
+    """Gymnasium's next-step autoreset: the step that resets a sub-env returns reward 0
+    (and zero terms) for it whatever the task pays, and its info carries the task's new
+    draws for the reset sub-envs only."""
+    venv = DuckSwimV1VectorEnv(num_envs=2, task=BonusEveryStep(seconds=0.1))
+    venv.reset(seed=0)
+    for _ in range(5):
+        _, rewards, terminated, _, _ = venv.step(np.zeros((2, 2)))
+        assert (rewards > 0.5).all()
+    assert terminated.all()
+    _, rewards, terminated, truncated, info = venv.step(np.zeros((2, 2)))
+    assert np.array_equal(rewards, [0.0, 0.0]) and not terminated.any()
+    assert np.array_equal(info["reward_alive"], [0.0, 0.0])
+    assert info["_direction"].all() and set(info["direction"]) <= {-1.0, 1.0}
+    _, rewards, _, _, info = venv.step(np.zeros((2, 2)))
+    assert (rewards > 0.5).all() and "direction" not in info
+
+
+def test_task_and_reward_weights_do_not_mix():
+    """The reward weights configure the default SwimForward task; given with a task,
+    they would be ignored, so that raises."""
+    with pytest.raises(ValueError, match="set them on the task"):
+        gym.make(ENV_ID, task=SwimEitherWay(), energy_cost_weight=0.1)

@@ -452,8 +452,8 @@ static void snapshot(const duck_tables* t, const mjModel* m, mjData* d,
    (duck_env.servo.travel_limited_command, same operations in the same order). */
 static void limit_travel(const duck_tables* t, mjData* d, const double* command) {
   for (int s = 0; s < t->npower; s++) {
-    const int a = t->power_actuator[s];
-    double u = command[a];
+    const int actuator = t->power_actuator[s];
+    double u = command[actuator];
     if (t->travel_deceleration > 0.0) {
       const double angle = d->qpos[t->power_qpos[s]], speed = d->qvel[t->power_dof[s]];
       const double back = t->travel_back_emf * speed;
@@ -462,9 +462,13 @@ static void limit_travel(const duck_tables* t, mjData* d, const double* command)
       const double towards_low = at - sqrt(2.0 * a * fmax(angle - t->travel_low, 0.0) + at * at);
       const double high = (back + t->travel_gain * (towards_high - speed)) / t->travel_torque_limit;
       const double low = (back + t->travel_gain * (towards_low - speed)) / t->travel_torque_limit;
-      u = fmax(fmin(u, high), low);
+      /* comparisons, not fmin/fmax: a NaN command stays NaN, as np.minimum keeps it */
+      if (u > high) u = high;
+      if (u < low) u = low;
+      if (u > 1.0) u = 1.0;  /* the drive's command range (MuJoCo clamps ctrl the same) */
+      if (u < -1.0) u = -1.0;
     }
-    d->ctrl[a] = u;
+    d->ctrl[actuator] = u;
   }
 }
 

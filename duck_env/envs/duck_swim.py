@@ -384,7 +384,7 @@ class DuckSwimV1Env(DuckSwimEnv):
       paper's drive's mean speed) and shaft angles within 0.06°.
     * ``energy_cost_weight`` (default 0): the reward also subtracts ``energy_cost_weight ×
       Σ max(P, 0)`` with P each servo's mean electrical power (W) over the step,
-      ``info["electrical_power"]`` = u·ω0·τ̄ (``duck_env.servo``: mechanical power plus
+      ``info["electrical_power"]`` = ω0·mean(u·τ) (``duck_env.servo``: mechanical power plus
       copper loss; a stalled servo draws τ_s·ω0), reported as ``info["reward_energy"]``
       (≤ 0): for gaits that trade speed for cost of transport.
     * ``task`` (default ``None``: :class:`duck_env.tasks.SwimForward` of the three weights):
@@ -457,10 +457,14 @@ def v1_task(task: Task | None, forward_reward_weight: float, ctrl_cost_weight: f
             energy_cost_weight: float) -> Task:
     """A copy of ``task`` (each env keeps its own state), or ``SwimForward`` of the
     weights; ``TypeError`` for what is not a :class:`~duck_env.tasks.Task`."""
+    default = SwimForward(forward_reward_weight, ctrl_cost_weight, energy_cost_weight)
     if task is None:
-        return SwimForward(forward_reward_weight, ctrl_cost_weight, energy_cost_weight)
+        return default
     if not isinstance(task, Task):
         raise TypeError(f"task must be a duck_env.tasks.Task, got {type(task).__name__}")
+    if default != SwimForward():
+        raise ValueError("forward_reward_weight, ctrl_cost_weight and energy_cost_weight set "
+                         "the default SwimForward task; with task=... set them on the task")
     return copy.deepcopy(task)
 
 

@@ -88,7 +88,8 @@ class DuckSwimVectorEnv(VectorEnv):
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
                             forward_reward_weight, ctrl_cost_weight)
         if max_episode_steps is not None:
-            if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
+            if isinstance(max_episode_steps, bool) or not (
+                    isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
                 raise ValueError(f"max_episode_steps must be an integer >= 1 or None, got "
                                  f"{max_episode_steps!r}")
             # Gymnasium's TimeLimit on the single env: whichever ends the episode first
@@ -200,8 +201,7 @@ class DuckSwimVectorEnv(VectorEnv):
         actions = check_actions(actions, self.num_envs)
         batch, ix, out = self.batch, self.batch.index, self.batch.outputs
         resetting = np.flatnonzero(self._autoreset)
-        for i in resetting:
-            self._reset_one(i)
+        task_infos = {i: self._reset_one(i) for i in resetting}
         running = np.flatnonzero(~self._autoreset)
         x_before = hull_x(out, ix)
         batch.advance(None if len(running) == self.num_envs else running, self.frame_skip,
@@ -221,11 +221,19 @@ class DuckSwimVectorEnv(VectorEnv):
             electrical[resetting] = 0.0
         step = self._step_result(x_velocity, acted, electrical)
         rewards, terms = self.task.rewards(step)
+        if len(resetting):  # Gymnasium's next-step autoreset: the reset step pays nothing
+            rewards = rewards.copy()
+            rewards[resetting] = 0.0
+            terms = {name: np.where(self._autoreset, 0.0, value) for name, value in terms.items()}
         terminated = (diverged | self.task.terminated(step)) & ~self._autoreset
         truncated = episode_over(out.time, self.episode_seconds, self.config.timestep)
         truncated &= ~terminated
         truncated[resetting] = False
         info = self._info(x_velocity, power, terms, electrical)
+        for key in next(iter(task_infos.values()), {}):  # the task's draws at an autoreset
+            info[key] = np.zeros(self.num_envs)
+            info[key][resetting] = [task_infos[i][key] for i in resetting]
+            info[f"_{key}"] = self._autoreset.copy()
         self._last_obs[:] = obs
         self._autoreset = terminated | truncated
         return obs, rewards, terminated, truncated, info

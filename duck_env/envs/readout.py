@@ -58,15 +58,12 @@ def step_info(
         "x_position": outputs.xpos[:, index.hull_body, 0].copy(),
         "y_position": outputs.xpos[:, index.hull_body, 1].copy(),
         "x_velocity": np.asarray(x_velocity, dtype=np.float64),
-        "reward_forward": terms["reward_forward"],
-        "reward_ctrl": terms["reward_ctrl"],
+        **terms,  # the task's reward terms, whatever they are
         "diverged": outputs.diverged.astype(bool),
         "power": power,
         # forces read 0 for a simulation reset or diverged in this call: the stepper's rule
         **recorded_diagnostics(outputs, index, version=version),
     }
-    for name, value in terms.items():
-        info.setdefault(name, value)
     if electrical is not None:
         info["electrical_power"] = electrical
     return info
