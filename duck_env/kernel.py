@@ -14,8 +14,11 @@ Backend choice, environment variable ``DUCK_ENV_BACKEND``:
 * ``numpy``: the pure-Python reference path (no compiler needed).
 
 ``DUCK_ENV_CACHE`` overrides the cache folder (default ``$XDG_CACHE_HOME/duck_env`` or
-``~/.cache/duck_env``), ``CC`` the compiler (default: Python's own if installed, else
-``cc``) and ``DUCK_ENV_CFLAGS`` its optimization flags
+``~/.cache/duck_env``; a cached kernel is loaded only if it is this user's, writable by no
+one else, in a folder no one else can swap it in, and matches the SHA-256 digest its build
+wrote; a mismatch rebuilds it, a foreign or shared file is refused), ``CC`` the compiler
+(default: Python's own if installed, else ``cc``) and ``DUCK_ENV_CFLAGS`` its optimization
+flags
 (default ``-O3``; e.g. ``-O3 -march=native`` for a kernel tuned to this CPU).
 """
 
@@ -28,6 +31,7 @@ import os
 import platform
 import shlex
 import shutil
+import stat
 import subprocess
 import sys
 import sysconfig
@@ -211,7 +215,7 @@ def _build(target: Path) -> None:
     include = library.parent / "include"
     if not (include / "mujoco" / "mujoco.h").exists():
         raise KernelUnavailable(f"MuJoCo headers not found in {include}")
-    target.parent.mkdir(parents=True, exist_ok=True)
+    target.parent.mkdir(mode=0o700, parents=True, exist_ok=True)  # private if new
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         scratch = Path(tmp) / target.name
         command = _build_command(SOURCE, scratch, library)
@@ -224,7 +228,52 @@ def _build(target: Path) -> None:
                 f"{shlex.join(command)} failed:\n{result.stderr.strip()[-2000:]}")
         if not scratch.exists():
             raise KernelUnavailable(f"{shlex.join(command)} exited 0 but wrote no library")
+        digest = Path(tmp) / "digest"
+        digest.write_text(_sha256(scratch))
+        # library first, its digest last: a build cut in between leaves no valid digest,
+        # and the next load rebuilds
         os.replace(scratch, target)
+        os.replace(digest, _digest_path(target))
+
+
+def _digest_path(target: Path) -> Path:
+    return target.with_name(target.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _untrusted(target: Path) -> str | None:
+    """Why the cached ``target`` must not be loaded, or None. Loading a shared library runs
+    its code: it must be this user's and writable by no one else, in a folder where
+    no one else can swap it (this user's, or sticky like /tmp)."""
+    if not hasattr(os, "geteuid"):
+        return None  # no POSIX ownership (the kernel does not build there anyway)
+    uid = os.geteuid()
+    folder = target.parent.stat()
+    if folder.st_uid != uid and not folder.st_mode & stat.S_ISVTX:
+        return (f"the kernel cache {target.parent} belongs to another user (uid "
+                f"{folder.st_uid}); set DUCK_ENV_CACHE to a folder of your own")
+    if folder.st_mode & stat.S_IWOTH and not folder.st_mode & stat.S_ISVTX:
+        return (f"the kernel cache {target.parent} is writable by everyone; make it private "
+                f"(chmod o-w) or set DUCK_ENV_CACHE to a folder of your own")
+    own = target.stat()
+    if own.st_uid != uid:
+        return (f"{target} belongs to another user (uid {own.st_uid}); a shared library runs "
+                f"code when loaded, so it is not loaded; delete it or set DUCK_ENV_CACHE")
+    if own.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"{target} is writable by others, so it is not loaded; delete it"
+    return None
+
+
+def _intact(target: Path) -> bool:
+    """The cached library is byte for byte what this user's build wrote (its digest)."""
+    digest = _digest_path(target)
+    try:
+        return digest.read_text().strip() == _sha256(target)
+    except OSError:
+        return False
 
 
 _first_failure: str | None = None  # why the last build failed, so it is not retried
@@ -263,7 +312,16 @@ load_library.cache_clear = _cache_clear
 def _load_library() -> ctypes.CDLL:
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
     target = cache_dir() / f"duck_kernel-{_build_key(_mujoco_library())}{suffix}"
-    if not target.exists():
+    if target.exists():
+        problem = _untrusted(target)
+        if problem is not None:
+            raise KernelUnavailable(problem)
+        if not _intact(target):  # corrupt, truncated, replaced, or from an older duck_env
+            warnings.warn(f"duck_env: the cached kernel {target} has no valid digest of its "
+                          f"build (corrupt, replaced, or from an older duck_env); rebuilding it",
+                          stacklevel=3)
+            _build(target)
+    else:
         _build(target)
     try:
         lib = ctypes.CDLL(str(target))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import multiprocessing
+import os
 import queue
 import re
 import sys
@@ -436,7 +437,8 @@ def test_build_cache_keyed_by_flags(monkeypatch, tmp_path, fresh_library):
         assert built[flags].parent == tmp_path and built[flags].is_file()
         assert re.fullmatch(r"duck_kernel-[0-9a-f]{16}\.(so|dylib)", built[flags].name)
     assert built["-O1"].name != built["-O0"].name
-    assert sorted(tmp_path.iterdir()) == sorted(built.values())  # no leftovers
+    digests = [path.with_name(path.name + ".sha256") for path in built.values()]
+    assert sorted(tmp_path.iterdir()) == sorted([*built.values(), *digests])  # no leftovers
     stamp = built["-O0"].stat().st_mtime_ns
     kernel.load_library.cache_clear()
     assert Path(kernel.load_library()._name) == built["-O0"]
@@ -601,7 +603,7 @@ def test_cached_kernel_loads_without_a_compiler(monkeypatch, tmp_path, fresh_lib
     can be found (the key does not ask the compiler anything)."""
     monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path))
     kernel.load_library()
-    assert len(list(tmp_path.glob("duck_kernel-*"))) == 1
+    assert len([p for p in tmp_path.glob("duck_kernel-*") if p.suffix != ".sha256"]) == 1
     kernel.load_library.cache_clear()
     monkeypatch.setenv("PATH", str(tmp_path / "no-such-dir"))
     assert kernel.resolve_backend("c") == "c"
@@ -651,3 +653,53 @@ def test_empty_cache_variable_means_the_default_folder(monkeypatch, tmp_path):
     assert kernel.cache_dir() == tmp_path / "duck_env"
     monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path / "mine"))
     assert kernel.cache_dir() == tmp_path / "mine"
+
+
+def _cached_kernel(folder):
+    return next(p for p in folder.glob("duck_kernel-*") if not p.name.endswith(".sha256"))
+
+
+def test_a_corrupt_cached_kernel_is_rebuilt(monkeypatch, tmp_path, fresh_library):
+    """Cache integrity: a cached library that is not byte for byte what its build wrote
+    (garbage, truncated, or without its digest) is rebuilt with a warning, never loaded;
+    the rebuilt kernel steps as usual."""
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path))
+    kernel.load_library()
+    target = _cached_kernel(tmp_path)
+    for damage in ("garbage", "truncated", "no digest"):
+        kernel.load_library.cache_clear()
+        if damage == "no digest":
+            (tmp_path / (target.name + ".sha256")).unlink()
+        else:
+            data = target.read_bytes()
+            scratch = tmp_path / "scratch"
+            scratch.write_bytes(b"\x7fELF garbage" * 100 if damage == "garbage"
+                                else data[: len(data) // 2])
+            os.replace(scratch, target)  # a new file: the loaded one stays mapped intact
+        with pytest.warns(UserWarning, match="rebuilding"):
+            kernel.load_library()
+        assert kernel._intact(target)
+    sim = DuckSim(DuckConfig(), backend="c")
+    sim.advance(16)
+    assert sim.data.time > 0
+
+
+def test_a_shared_or_foreign_cached_kernel_is_not_loaded(monkeypatch, tmp_path, fresh_library):
+    """Cache safety: loading a shared library runs its code, so a kernel in a folder anyone
+    may write to (not sticky), or a kernel file others may write, is refused with an
+    error that names the fix; ``auto`` then falls back to NumPy with a warning."""
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(tmp_path))
+    kernel.load_library()
+    target = _cached_kernel(tmp_path)
+    kernel.load_library.cache_clear()
+    tmp_path.chmod(0o777)
+    with pytest.raises(kernel.KernelUnavailable, match="writable by everyone"):
+        kernel.load_library()
+    kernel.load_library.cache_clear()
+    with pytest.warns(kernel.KernelFallbackWarning, match="writable by everyone"):
+        assert kernel.resolve_backend("auto") == "numpy"
+    kernel.load_library.cache_clear()
+    tmp_path.chmod(0o700)
+    target.chmod(0o777)
+    with pytest.raises(kernel.KernelUnavailable, match="writable by others"):
+        kernel.load_library()
