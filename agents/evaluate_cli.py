@@ -195,7 +195,9 @@ def main(argv: list[str] | None = None) -> None:
                              "repeatable")
     parser.add_argument("--model", action="append", default=[], metavar="PATH",
                         help="a trained policy folder or zip (agents.load_policy); repeatable; "
-                             "compared with the baseline at --periods unless --policy is given")
+                             "compared with the baseline at --periods unless --policy is given. "
+                             "Model files are pickles: loading one runs its code, so load only "
+                             "models you trust")
     parser.add_argument("--episodes", type=int, default=1, help="seeded episodes per policy")
     parser.add_argument("--out", type=Path, default=None,
                         help="write results.md, results.json and plots into this folder")

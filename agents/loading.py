@@ -98,6 +98,12 @@ def _warn_if_other_env(path: Any, config: dict, env: Any) -> None:
 def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu") -> TrainedPolicy:
     """Load a trained model with its VecNormalize statistics.
 
+    **Security: loading runs code.** SB3's ``model.zip`` and the VecNormalize ``.pkl`` are
+    Python pickles, and unpickling executes whatever the file's author put in it; a
+    planted model runs with your rights and can leave the evaluation looking normal.
+    Load only models from people you trust (the ones in ``agents/pretrained`` came with
+    this repository).
+
     Args:
         path: a policy folder (``model.zip``, ``vecnormalize.pkl``, ``config.yaml``, as
             written by ``duck-train`` into ``<run>/best``, ``<run>/final`` and

@@ -11,6 +11,8 @@ from __future__ import annotations
 import csv
 import os
 import re
+import warnings
+import zipfile
 from dataclasses import fields, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -41,7 +43,13 @@ def write_config(config: dict[str, Any], path: Path) -> None:
 
 
 def read_config(path: Path) -> dict[str, Any]:
-    return yaml.safe_load(Path(path).read_text())
+    """The settings in ``path``; ``ValueError`` naming the file if it is empty or not a
+    mapping (a run killed while writing it, or a hand-edit gone wrong)."""
+    config = yaml.safe_load(Path(path).read_text())
+    if not isinstance(config, dict):
+        raise ValueError(f"{path} holds no settings (empty or not a mapping); restore it from "
+                         f"the run's policy folders (best/, final/ have a copy) or start anew")
+    return config
 
 
 def append_eval_log(path: Path, row: dict[str, Any]) -> None:
@@ -59,8 +67,16 @@ def read_eval_log(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not path.exists():
         return {key: np.zeros(0) for key in EVAL_LOG_FIELDS}
     with path.open() as handle:
-        rows = list(csv.DictReader(handle))
+        rows = [row for row in csv.DictReader(handle) if _complete(row)]
     return {key: np.array([float(r[key]) for r in rows]) for key in EVAL_LOG_FIELDS}
+
+
+def _complete(row: dict[str, str | None]) -> bool:
+    """A whole eval_log.csv row (a run killed mid-write leaves a torn last line)."""
+    try:
+        return all(np.isfinite(float(row[key])) for key in EVAL_LOG_FIELDS)
+    except (TypeError, ValueError, KeyError):
+        return False
 
 
 def save_policy_dir(model: Any, folder: Path, config: dict[str, Any]) -> None:
@@ -77,16 +93,43 @@ def save_policy_dir(model: Any, folder: Path, config: dict[str, Any]) -> None:
 _CKPT = re.compile(r"rl_model_(\d+)_steps\.zip$")
 
 
+def _intact_zip(path: Path) -> bool:
+    """A readable zip archive whose members all pass their CRC (SB3 saves models as zips;
+    a kill or a full disk mid-write leaves an empty or truncated one)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return archive.testzip() is None
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def _intact_pickle(path: Path) -> bool:
+    """The file ends with a pickle's STOP opcode (a truncated pickle does not)."""
+    try:
+        with path.open("rb") as handle:
+            handle.seek(-1, os.SEEK_END)
+            return handle.read(1) == b"."
+    except OSError:
+        return False
+
+
 def latest_checkpoint(run_dir: Path) -> tuple[int, Path, Path | None, Path | None] | None:
-    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest checkpoint."""
+    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest checkpoint
+    whose files are whole: one left empty or truncated by a kill is skipped (with a
+    warning) for the one before it."""
     folder = Path(run_dir) / "checkpoints"
-    found = [(int(m.group(1)), p) for p in folder.glob("rl_model_*_steps.zip")
-             if (m := _CKPT.search(p.name))]
+    found = sorted(((int(m.group(1)), p) for p in folder.glob("rl_model_*_steps.zip")
+                    if (m := _CKPT.search(p.name))), reverse=True)
     # (A finished run's final/ counts too, if newer than its last checkpoint.)
-    if not found:
+    normalized = any(folder.glob("rl_model_vecnormalize_*_steps.pkl"))  # the run uses it
+    for steps, model_path in found:
+        vecnorm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
+        if _intact_zip(model_path) and (not normalized or _intact_pickle(vecnorm)):
+            break
+        warnings.warn(f"checkpoint {model_path.name} is damaged (a run killed while saving "
+                      f"it?); using the one before it", stacklevel=2)
+    else:
         return None
-    steps, model_path = max(found)
-    vecnorm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
     buffer = folder / f"rl_model_replay_buffer_{steps}_steps.pkl"
     final = Path(run_dir) / "final"
     if (final / CONFIG_FILE).exists() and (final / MODEL_FILE).exists():

@@ -182,3 +182,35 @@ def _sb3_env():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     return DummyVecEnv([lambda: gym.make(ENV_ID, episode_seconds=2.0)])
+
+
+def test_resume_skips_damaged_checkpoints_and_torn_logs(tmp_path):
+    """Kill-safety: a checkpoint left empty or truncated by a kill (its model zip, or its
+    VecNormalize pickle) is skipped for the newest whole one, with a warning; a torn last
+    row of eval_log.csv is ignored; an empty config.yaml raises a ValueError naming it."""
+    import pickle
+    import zipfile
+
+    from agents.run_files import read_config
+
+    folder = tmp_path / "checkpoints"
+    folder.mkdir()
+    for steps in (1000, 2000, 3000):
+        with zipfile.ZipFile(folder / f"rl_model_{steps}_steps.zip", "w") as archive:
+            archive.writestr("data", "x" * 100)
+        (folder / f"rl_model_vecnormalize_{steps}_steps.pkl").write_bytes(pickle.dumps(steps))
+    assert latest_checkpoint(tmp_path)[0] == 3000
+    (folder / "rl_model_3000_steps.zip").write_bytes(b"")  # killed while saving the model
+    with pytest.warns(UserWarning, match="rl_model_3000_steps.zip is damaged"):
+        assert latest_checkpoint(tmp_path)[0] == 2000
+    pickled = folder / "rl_model_vecnormalize_2000_steps.pkl"
+    pickled.write_bytes(pickled.read_bytes()[:-1])  # killed while saving the statistics
+    with pytest.warns(UserWarning, match="damaged"):
+        assert latest_checkpoint(tmp_path)[0] == 1000
+    log = tmp_path / "eval_log.csv"
+    log.write_text("timesteps,mean_return,std_return,mean_distance,std_distance,wall_s\n"
+                   "1000,1.0,0.1,0.5,0.01,10.0\n2000,2.0,0.1,")
+    assert read_eval_log(log)["timesteps"].tolist() == [1000.0]
+    (tmp_path / "config.yaml").write_text("")
+    with pytest.raises(ValueError, match="config.yaml holds no settings"):
+        read_config(tmp_path / "config.yaml")
