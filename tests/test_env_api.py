@@ -423,3 +423,31 @@ def test_human_render_without_a_display_raises_a_clear_error(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="needs a display.*rgb_array.*Xvfb"):
         gym.make(ENV_ID, render_mode="human")
+
+
+def test_mujoco_env_conveniences():
+    """MujocoEnv's API where users reach for it: init_qpos/init_qvel are the pre-noise
+    start, state_vector() is [qpos, qvel], set_state() puts the vehicle in a state whose
+    observation and subsequent motion are those of a vehicle that reached it by swimming
+    (to 1e-9: MuJoCo's solver warm start is the only state not carried over); v1's info
+    has Swimmer-v5's y_velocity and distance_from_origin."""
+    swum, placed = gym.make(ENV_ID).unwrapped, gym.make(ENV_ID).unwrapped
+    swum.reset(seed=0)
+    placed.reset(seed=1)
+    assert np.array_equal(swum.init_qpos, placed.sim.rest_qpos()) and not swum.init_qvel.any()
+    for _ in range(20):
+        obs, *_, info = swum.step(np.array([0.7, -0.3]))
+    nq = swum.model.nq
+    state = swum.state_vector()
+    placed.set_state(state[:nq], state[nq:])
+    assert np.array_equal(placed.state_vector(), state)
+    assert np.array_equal(placed._get_obs(), obs)
+    for _ in range(20):
+        obs_a, *_, info_a = swum.step(np.array([-0.5, 0.9]))
+        obs_b, *_, info_b = placed.step(np.array([-0.5, 0.9]))
+    assert np.allclose(obs_a, obs_b, rtol=0, atol=1e-9)
+    assert info_a["distance_from_origin"] == pytest.approx(
+        np.hypot(info_a["x_position"], info_a["y_position"]))
+    assert info_a["y_velocity"] != 0.0
+    with pytest.raises(ValueError, match="set_state"):
+        placed.set_state(state[:nq - 1], state[nq:])

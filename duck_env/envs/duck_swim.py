@@ -285,6 +285,42 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             obs = np.concatenate([obs, self.task.observation(out, self.sim.index)], axis=-1)
         return obs[0]
 
+    # MujocoEnv conveniences ------------------------------------------------------
+    @property
+    def init_qpos(self) -> np.ndarray:
+        """Generalized position at reset before the noise (the rest pose), a copy."""
+        return self._rest_qpos.copy()
+
+    @property
+    def init_qvel(self) -> np.ndarray:
+        """Generalized velocity at reset before the noise (at rest)."""
+        return np.zeros(self.model.nv)
+
+    def state_vector(self) -> np.ndarray:
+        """``[qpos, qvel]`` of the state the last call reached, as MujocoEnv's."""
+        out = self.sim.stepper.outputs
+        return np.concatenate([out.qpos[0], out.qvel[0]])
+
+    def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Put the vehicle in state (``qpos`` (nq,), ``qvel`` (nv,)) at the current time, as
+        MujocoEnv's ``set_state`` does; the records (observations, info) follow. The
+        water's forces are recomputed from the new state on the next substep. Raises
+        ``ValueError`` for a misshaped or non-finite state."""
+        model = self.model
+        qpos, qvel = np.asarray(qpos, dtype=np.float64), np.asarray(qvel, dtype=np.float64)
+        if qpos.shape != (model.nq,) or qvel.shape != (model.nv,):
+            raise ValueError(f"set_state needs qpos ({model.nq},) and qvel ({model.nv},), got "
+                             f"{qpos.shape} and {qvel.shape}")
+        if not (np.isfinite(qpos).all() and np.isfinite(qvel).all()):
+            raise ValueError("set_state needs a finite qpos and qvel")
+        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, self.data)
+        stepper = self.sim.stepper
+        stepper.outputs.diverged[0] = 0
+        stepper.fresh[0] = False
+        stepper.advance(np.array([0]), 0)  # record the state (no substep)
+        self._last_obs = self._get_obs()
+
     # Gymnasium API ---------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -310,15 +346,16 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = check_action(action)
         out, hull = self.sim.stepper.outputs, self.sim.index.hull_body
-        x_before = out.xpos[0, hull, 0]
+        xy_before = out.xpos[0, hull, :2].copy()
         self.data.ctrl[:] = action
         _, _, diverged = self.sim.advance(self.frame_skip, self.substep_callbacks)
         if diverged:
             obs = self._last_obs.copy()
-            x_velocity = np.zeros(1)
+            velocity = np.zeros((1, 2))
         else:
             obs = self._get_obs()
-            x_velocity = np.array([(out.xpos[0, hull, 0] - x_before) / self.dt])
+            velocity = ((out.xpos[0, hull, :2] - xy_before) / self.dt)[None]
+        x_velocity = velocity[:, 0]
         self._last_obs = obs
         power = mean_power(out)
         electrical = mean_electrical_power(out, self.config.mechanism, power) \
@@ -327,16 +364,17 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         reward, terms = self.task.rewards(step)
         terminated = diverged or bool(self.task.terminated(step)[0])
         truncated = episode_over(out.time[0], self.episode_seconds, self.model.opt.timestep)
-        info = self._info(x_velocity, power, terms, electrical)
+        info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
         if self.render_mode == "human":
             self.render()
         return obs, float(reward[0]), terminated, bool(truncated and not terminated), info
 
     def _info(self, x_velocity: np.ndarray, power: np.ndarray, terms: dict[str, np.ndarray],
-              electrical: np.ndarray | None) -> dict[str, Any]:
+              electrical: np.ndarray | None, y_velocity: np.ndarray | None = None,
+              ) -> dict[str, Any]:
         return first_row(step_info(self.sim.stepper.outputs, self.sim.index, self.version,
                                    x_velocity=x_velocity, power=power, terms=terms,
-                                   electrical=electrical))
+                                   electrical=electrical, y_velocity=y_velocity))
 
     # Rendering -------------------------------------------------------------------
     def render(self) -> np.ndarray | None:

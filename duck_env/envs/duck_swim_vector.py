@@ -31,7 +31,6 @@ from duck_env.envs.duck_swim import (
     v1_task,
 )
 from duck_env.envs.readout import (
-    hull_x,
     mean_electrical_power,
     mean_power,
     observe,
@@ -203,16 +202,17 @@ class DuckSwimVectorEnv(VectorEnv):
         resetting = np.flatnonzero(self._autoreset)
         task_infos = {i: self._reset_one(i) for i in resetting}
         running = np.flatnonzero(~self._autoreset)
-        x_before = hull_x(out, ix)
+        xy_before = out.xpos[:, ix.hull_body, :2].copy()
         batch.advance(None if len(running) == self.num_envs else running, self.frame_skip,
                       actions)
         power = mean_power(out)
         obs = self._observe()
         diverged = out.diverged.astype(bool)
         obs[diverged] = self._last_obs[diverged]
-        x_velocity = np.zeros(self.num_envs)
-        moved = (out.xpos[running, ix.hull_body, 0] - x_before[running]) / self.dt
-        x_velocity[running] = np.where(diverged[running], 0.0, moved)
+        velocity = np.zeros((self.num_envs, 2))
+        moved = (out.xpos[running, ix.hull_body, :2] - xy_before[running]) / self.dt
+        velocity[running] = np.where(diverged[running, None], 0.0, moved)
+        x_velocity = velocity[:, 0]
         electrical = mean_electrical_power(out, self.config.mechanism, power) \
             if self.version >= 1 else None
         acted = actions.copy()  # a sub-env reset in this call did not act: it pays nothing
@@ -229,7 +229,7 @@ class DuckSwimVectorEnv(VectorEnv):
         truncated = episode_over(out.time, self.episode_seconds, self.config.timestep)
         truncated &= ~terminated
         truncated[resetting] = False
-        info = self._info(x_velocity, power, terms, electrical)
+        info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
         for key in next(iter(task_infos.values()), {}):  # the task's draws at an autoreset
             info[key] = np.zeros(self.num_envs)
             info[key][resetting] = [task_infos[i][key] for i in resetting]
@@ -245,9 +245,10 @@ class DuckSwimVectorEnv(VectorEnv):
             obs = np.concatenate([obs, self.task.observation(out, ix)], axis=-1)
         return obs
 
-    def _info(self, x_velocity, power, terms, electrical) -> dict[str, Any]:
+    def _info(self, x_velocity, power, terms, electrical, y_velocity=None) -> dict[str, Any]:
         info = step_info(self.batch.outputs, self.batch.index, self.version,
-                         x_velocity=x_velocity, power=power, terms=terms, electrical=electrical)
+                         x_velocity=x_velocity, power=power, terms=terms, electrical=electrical,
+                         y_velocity=y_velocity)
         mask = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}
 

@@ -47,12 +47,14 @@ def mean_electrical_power(outputs: StepOutputs, mechanism: MechanismConfig,
 def step_info(
     outputs: StepOutputs, index: ModelIndex, version: int, *, x_velocity: np.ndarray,
     power: np.ndarray, terms: dict[str, np.ndarray], electrical: np.ndarray | None,
+    y_velocity: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The per-step ``info`` of every simulation, each entry (N,) or (N, 2): clock and hull
     position, ``x_velocity`` (m/s), the reward ``terms``, the divergence flag, mechanical
     ``power`` (W) and, where given, ``electrical`` power (W), then the recorded
     diagnostics (:func:`duck_env.diagnostics.recorded_diagnostics`). ``version`` 0 gives
-    DuckSwim-v0's keys."""
+    DuckSwim-v0's keys; from v1 on, ``y_velocity`` (m/s) and ``distance_from_origin`` (m,
+    of the hull in the horizontal plane) as Swimmer-v5 has them."""
     info: dict[str, Any] = {
         "time": outputs.time.copy(),
         "x_position": outputs.xpos[:, index.hull_body, 0].copy(),
@@ -66,6 +68,11 @@ def step_info(
     }
     if electrical is not None:
         info["electrical_power"] = electrical
+    if version >= 1:
+        hull = outputs.xpos[:, index.hull_body]
+        info["y_velocity"] = np.zeros(len(hull)) if y_velocity is None else np.asarray(
+            y_velocity, dtype=np.float64)
+        info["distance_from_origin"] = np.hypot(hull[:, 0], hull[:, 1])
     return info
 
 
