@@ -336,6 +336,7 @@ def _load_library() -> ctypes.CDLL:
         if size != ctypes.sizeof(struct):
             raise KernelUnavailable(f"duck_{name} is {size} bytes in C but "
                                     f"{ctypes.sizeof(struct)} in kernel.py; rebuild")
+    _check_layout(lib)
     if lib.duck_error_size() != ERROR_SIZE:
         raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and kernel.py")
     lib.duck_advance.restype = ctypes.c_int
@@ -345,6 +346,29 @@ def _load_library() -> ctypes.CDLL:
         ctypes.POINTER(_Outputs),
     ]
     return lib
+
+
+def _check_layout(lib: ctypes.CDLL) -> None:
+    """``KernelUnavailable`` unless each ctypes mirror has the C struct's fields in the
+    same order at the same offsets (a size check alone misses a swap of two fields)."""
+    lib.duck_field.restype = ctypes.c_int
+    lib.duck_field.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(ctypes.c_char_p),
+                               ctypes.POINTER(ctypes.c_long)]
+    for which, struct in enumerate((_Tables, _Outputs)):
+        name, offset = ctypes.c_char_p(), ctypes.c_long()
+        count = lib.duck_field(which, -1, ctypes.byref(name), ctypes.byref(offset))
+        mirror = [(field, getattr(struct, field).offset) for field, _ in struct._fields_]
+        in_c = []
+        for i in range(count):
+            lib.duck_field(which, i, ctypes.byref(name), ctypes.byref(offset))
+            in_c.append((name.value.decode(), offset.value))
+        if in_c != mirror:
+            pairs = zip(in_c, mirror, strict=False)  # the shorter list ends the pairs
+            first = next((i for i, (a, b) in enumerate(pairs) if a != b),
+                         min(len(in_c), len(mirror)))
+            raise KernelUnavailable(
+                f"{struct.__name__} in kernel.py does not match its C struct from field "
+                f"{first} (C: {in_c[first:first + 1]}, Python: {mirror[first:first + 1]})")
 
 
 def pointer(array: np.ndarray, kind=_double_p):

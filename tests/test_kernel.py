@@ -703,3 +703,19 @@ def test_a_shared_or_foreign_cached_kernel_is_not_loaded(monkeypatch, tmp_path, 
     target.chmod(0o777)
     with pytest.raises(kernel.KernelUnavailable, match="writable by others"):
         kernel.load_library()
+
+
+def test_ctypes_mirrors_match_the_c_structs_field_by_field(monkeypatch):
+    """Layout contract: kernel.py's ctypes mirrors have the C structs' fields in the same
+    order at the same offsets; a mirror with two fields swapped (same size, so a size
+    check passes) is refused by name and offset."""
+    lib = kernel.load_library()
+    kernel._check_layout(lib)
+    fields = list(kernel._Tables._fields_)
+    i = next(k for k, (name, _) in enumerate(fields) if name == "travel_gain")
+    fields[i - 1], fields[i] = fields[i], fields[i - 1]  # two doubles: the size is unchanged
+    swapped = type("_Tables", (ctypes.Structure,), {"_fields_": fields})
+    assert ctypes.sizeof(swapped) == ctypes.sizeof(kernel._Tables)
+    monkeypatch.setattr(kernel, "_Tables", swapped)
+    with pytest.raises(kernel.KernelUnavailable, match="does not match its C struct"):
+        kernel._check_layout(lib)

@@ -12,6 +12,7 @@
 
 #include <math.h>
 #include <setjmp.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <unistd.h>
 #include <pthread.h>
@@ -679,4 +680,44 @@ int duck_mujoco_version(void) { return mjVERSION_HEADER; }
 /* Sizes of the shared structs, so the ctypes mirrors can be checked at load time. */
 int duck_sizeof_tables(void) { return (int)sizeof(duck_tables); }
 int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
+
+/* The structs' fields in order, for duck_env/kernel.py to check its ctypes mirrors field
+   by field (name and offset), not only by size. A field added to a struct but not here
+   changes the size; one added here but not in kernel.py, or reordered, changes a name or
+   an offset: either way the kernel is refused instead of reading the wrong memory. */
+#define DUCK_TABLES_FIELDS(X) \
+  X(nbody) X(npoint) X(nbuoy) X(nv) X(body_id) X(root_id) X(dof_mask) X(point_body) \
+  X(point_pos) X(point_k) X(point_lift) X(buoy_body) X(buoy_pos) X(buoy_force) \
+  X(added_mass) X(m_address) X(npower) X(power_actuator) X(power_dof) X(tendon_slot) \
+  X(nslot) X(nthrust) X(thrust_row) X(thrust_side) X(hull_row) X(hull_body) X(max_speed) \
+  X(nplate) X(nstrip) X(plate_row) X(plate_qpos) X(plate_dof) X(point_plate) \
+  X(plate_strip_pos) X(plate_strip_mass) X(plate_chord) X(plate_mass_folded) \
+  X(plate_mass_open) X(plate_force_folded) X(joint_slot) X(power_qpos) \
+  X(travel_deceleration) X(travel_time) X(travel_gain) X(travel_torque_limit) \
+  X(travel_back_emf) X(travel_low) X(travel_high)
+#define DUCK_OUTPUTS_FIELDS(X) \
+  X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
+  X(command_torque_sum) X(completed) X(diverged) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \
+  X(xmat) X(stop) X(actuator_force) X(command) X(fin_force) X(hull_drag) X(error)
+#define DUCK_NAME(field) #field,
+#define DUCK_TABLES_OFFSET(field) offsetof(duck_tables, field),
+#define DUCK_OUTPUTS_OFFSET(field) offsetof(duck_outputs, field),
+static const char* const tables_names[] = {DUCK_TABLES_FIELDS(DUCK_NAME)};
+static const size_t tables_offsets[] = {DUCK_TABLES_FIELDS(DUCK_TABLES_OFFSET)};
+static const char* const outputs_names[] = {DUCK_OUTPUTS_FIELDS(DUCK_NAME)};
+static const size_t outputs_offsets[] = {DUCK_OUTPUTS_FIELDS(DUCK_OUTPUTS_OFFSET)};
+
+/* Field i of struct `which` (0: duck_tables, 1: duck_outputs): its name and offset (bytes);
+   returns the struct's field count (name and offset untouched if i is out of range). */
+int duck_field(int which, int i, const char** name, long* offset) {
+  const char* const* names = which == 0 ? tables_names : outputs_names;
+  const size_t* offsets = which == 0 ? tables_offsets : outputs_offsets;
+  const int count = which == 0 ? (int)(sizeof tables_names / sizeof *tables_names)
+                               : (int)(sizeof outputs_names / sizeof *outputs_names);
+  if (i >= 0 && i < count) {
+    *name = names[i];
+    *offset = (long)offsets[i];
+  }
+  return count;
+}
 int duck_error_size(void) { return ERROR_SIZE; }
