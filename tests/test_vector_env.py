@@ -196,3 +196,44 @@ def test_bad_batches_are_rejected_before_anything_changes():
     assert np.array_equal(venv.batch.outputs.qpos, before)
     with pytest.raises(ValueError, match="frame_skip"):
         DuckSwimV1VectorEnv(num_envs=1, frame_skip=2**31)
+
+
+def test_an_env_refuses_use_after_close_and_from_two_threads():
+    """Safety contract: step() after close() raises instead of stepping on; a vector env
+    stepped from a second thread while a step runs raises a RuntimeError in that thread
+    (it used to corrupt MuJoCo's data or crash), and the first thread's steps are
+    unaffected."""
+    import threading
+
+    venv = DuckSwimV1VectorEnv(num_envs=64, num_threads=1)
+    venv.reset(seed=0)
+    errors, done = [], threading.Event()
+
+    def hammer():
+        while not done.is_set():
+            try:
+                venv.step(np.zeros((64, 2)))
+            except RuntimeError as error:
+                errors.append(str(error))
+
+    other = threading.Thread(target=hammer)
+    other.start()
+    try:
+        for _ in range(30):
+            try:
+                venv.step(np.zeros((64, 2)))
+            except RuntimeError as error:
+                errors.append(str(error))
+    finally:
+        done.set()
+        other.join()
+    assert errors and all("one thread at a time" in e for e in errors)
+    assert np.isfinite(venv.batch.outputs.qpos).all()
+    venv.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        venv.step(np.zeros((64, 2)))
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        env.step(np.zeros(2))

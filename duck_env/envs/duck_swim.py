@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces, utils
 
 from duck_env.config import DuckConfig
+from duck_env.envs.guard import CallGuard
 from duck_env.envs.readout import (
     first_row,
     mean_electrical_power,
@@ -269,6 +270,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.width, self.height = width, height
         self.camera_name = camera_name
         self.mujoco_renderer = None
+        self._guard = CallGuard(type(self).__name__)
 
     @property
     def dt(self) -> float:
@@ -325,6 +327,10 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        with self._guard("reset"):
+            return self._reset(seed, options)
+
+    def _reset(self, seed: int | None, options: dict[str, Any] | None):
         super().reset(seed=seed)
         self.sim.reset(*noisy_start(self.sim.config, self.sim.index, self._rest_qpos,
                                     self.model.nv, self._reset_noise_scale, self.np_random))
@@ -344,6 +350,10 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
                           self.sim.index)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        with self._guard("step"):
+            return self._step(action)
+
+    def _step(self, action: np.ndarray):
         action = check_action(action)
         out, hull = self.sim.stepper.outputs, self.sim.index.hull_body
         xy_before = out.xpos[0, hull, :2].copy()
@@ -399,6 +409,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
                 f"(now: MUJOCO_GL={os.environ.get('MUJOCO_GL')!r})") from error
 
     def close(self) -> None:
+        self._guard.closed = True
         if self.mujoco_renderer is not None:
             self.mujoco_renderer.close()
             self.mujoco_renderer = None

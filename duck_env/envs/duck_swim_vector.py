@@ -30,6 +30,7 @@ from duck_env.envs.duck_swim import (
     noisy_start,
     v1_task,
 )
+from duck_env.envs.guard import CallGuard
 from duck_env.envs.readout import (
     mean_electrical_power,
     mean_power,
@@ -109,6 +110,7 @@ class DuckSwimVectorEnv(VectorEnv):
         self.observation_structure = observation_structure(self._include_position)
         self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._guard = CallGuard(type(self).__name__)
 
     @property
     def dt(self) -> float:
@@ -124,6 +126,10 @@ class DuckSwimVectorEnv(VectorEnv):
             observation_space(self._include_position, self.episode_seconds), self.task)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._last_obs = np.zeros((self.num_envs,) + self.single_observation_space.shape)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """``close()``: later calls raise instead of stepping freed state."""
+        self._guard.closed = True
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
@@ -141,6 +147,10 @@ class DuckSwimVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        with self._guard("reset"):
+            return self._reset(seed)
+
+    def _reset(self, seed: int | list[int | None] | None):
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -171,6 +181,10 @@ class DuckSwimVectorEnv(VectorEnv):
     def reset_at(self, ids: np.ndarray) -> np.ndarray:
         """Reset sub-envs ``ids`` now (same-step autoreset, as SB3 expects) and return the
         whole batch's observations; their pending next-step autoreset is cancelled."""
+        with self._guard("reset_at"):
+            return self._reset_at(ids)
+
+    def _reset_at(self, ids: np.ndarray) -> np.ndarray:
         ids = np.asarray(ids)
         if ids.size and (not np.issubdtype(ids.dtype, np.integer) or ids.min() < 0
                          or ids.max() >= self.num_envs):
@@ -197,6 +211,10 @@ class DuckSwimVectorEnv(VectorEnv):
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        with self._guard("step"):
+            return self._step(actions)
+
+    def _step(self, actions: np.ndarray):
         actions = check_actions(actions, self.num_envs)
         batch, ix, out = self.batch, self.batch.index, self.batch.outputs
         resetting = np.flatnonzero(self._autoreset)
