@@ -42,7 +42,7 @@ def cost_of_transport(work: float, distance: float) -> float:
 
 
 TRACE_KEYS = ("time", "x_position", "shaft_angle", "fin_angle", "power", "stop_torque",
-              "fin_thrust", "shaft_speed", "shaft_torque")
+              "fin_thrust", "shaft_speed", "shaft_torque", "servo_command")
 V1_NAMES = {"stop_force": "stop_torque", "fin_force": "fin_thrust"}  # DuckSwim-v0's info keys
 
 
@@ -51,17 +51,18 @@ def rollout(
 ) -> tuple[RunSummary, dict[str, np.ndarray]]:
     """Run one episode of ``policy`` (SB3-style ``predict``) on ``env``.
 
-    Returns the summary and, if ``record``, per-step arrays (``time``, ``x_position``,
+    Returns the summary and, if ``record``, per-step arrays: the policy's ``action``
+    (clipped to [-1, 1], as the env applies it) and ``time``, ``x_position``,
     ``shaft_angle``, ``fin_angle``, ``power``, ``stop_torque``, ``fin_thrust``; on v1 also
-    ``shaft_speed`` and ``shaft_torque``). v0's info names (``stop_force``,
-    ``fin_force``) are read under the v1 names.
+    ``shaft_speed``, ``shaft_torque`` and ``servo_command``. v0's info names
+    (``stop_force``, ``fin_force``) are read under the v1 names.
     """
     obs, info = env.reset(seed=seed)
     dt = env.unwrapped.dt
     x0, state, start = info["x_position"], None, np.ones(1, dtype=bool)
     info = {V1_NAMES.get(k, k): v for k, v in info.items()}
     keys = [k for k in TRACE_KEYS if k in info]
-    trace: dict[str, list] = {k: [] for k in keys}
+    trace: dict[str, list] = {k: [] for k in ["action", *keys]}
     total_power, work, peak_stop, ret = 0.0, 0.0, 0.0, 0.0
     drawn = 0.0 if "electrical_power" in info else math.nan
     steps, diverged, done = 0, False, False
@@ -80,6 +81,7 @@ def rollout(
             drawn += positive_work(info["electrical_power"], dt)
         peak_stop = max(peak_stop, float(np.max(info["stop_torque"])))
         if record:
+            trace["action"].append(np.clip(np.ravel(action), -1.0, 1.0))
             for k in keys:
                 trace[k].append(np.copy(info[k]))
     distance = info["x_position"] - x0

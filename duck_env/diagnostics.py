@@ -103,11 +103,3 @@ def recorded_diagnostics(
         "stop_torque_buffer": buffer,
         "shaft_stop_torque": stop[..., 4:6].copy(),
     }
-
-
-def step_diagnostics(sim: DuckSim, version: int = 1) -> dict[str, np.ndarray | float]:
-    """The per-step ``info`` entries of :class:`~duck_env.envs.duck_swim.DuckSwimEnv`
-    (``version`` 0) or ``DuckSwimV1Env`` (1)."""
-    info = recorded_diagnostics(sim.stepper.outputs, sim.index, 0, version)
-    info["hull_drag"] = float(info["hull_drag"])
-    return info

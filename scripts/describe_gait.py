@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import duck_env
+from agents.evaluation import rollout
 from agents.loading import load_policy
 
 STEADY_STEPS = 500  # the last 10 s of 20-ms steps
@@ -24,19 +25,13 @@ OVERRIDE = 0.01  # |action − applied command| above this: the drive capped the
 
 def describe(path: str, seed: int = 0) -> str:
     env = gym.make(duck_env.ENV_ID)
-    policy = load_policy(path, env)
-    obs, _ = env.reset(seed=seed)
-    state, done, rows = None, False, []
-    while not done:
-        action, state = policy.predict(obs, state, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-        capped = np.abs(np.clip(np.ravel(action), -1, 1) - info["servo_command"]) > OVERRIDE
-        rows.append((info["shaft_angle"], info["shaft_speed"], info["fin_angle"], capped))
+    _, trace = rollout(env, load_policy(path, env), seed=seed, record=True)
     env.close()
-    angle, speed, fin, capped = (np.array(x[-STEADY_STEPS:]) for x in zip(*rows, strict=True))
-    shaft = np.degrees(angle)
-    fins = np.degrees(fin)
+    steady = slice(-STEADY_STEPS, None)
+    shaft = np.degrees(trace["shaft_angle"][steady])
+    fins = np.degrees(trace["fin_angle"][steady])
+    speed = trace["shaft_speed"][steady]
+    capped = np.abs(trace["action"][steady] - trace["servo_command"][steady]) > OVERRIDE
     return (f"| {path} | {shaft[:, 0].min():.0f}…{shaft[:, 0].max():.0f} | "
             f"{shaft[:, 1].min():.0f}…{shaft[:, 1].max():.0f} | "
             f"{100 * (speed[:, 0] > 0).mean():.0f} / {100 * (speed[:, 1] > 0).mean():.0f} % | "

@@ -18,7 +18,6 @@ from duck_env.envs.guard import CallGuard
 from duck_env.envs.readout import (
     first_row,
     mean_electrical_power,
-    mean_power,
     observe,
     step_info,
 )
@@ -68,9 +67,9 @@ MAX_FRAME_SKIP = 2**31 - 1  # substeps per call: a C int in the kernel
 
 def check_env_arguments(
     config: DuckConfig, frame_skip: int, episode_seconds: float, reset_noise_scale: float,
-    forward_reward_weight: float, ctrl_cost_weight: float,
 ) -> None:
-    """Raise ``ValueError`` naming the first invalid env argument and its allowed range."""
+    """Raise ``ValueError`` naming the first invalid env argument and its allowed range
+    (the reward weights are the task's: :class:`duck_env.tasks.SwimForward` checks them)."""
     if not isinstance(config, DuckConfig):
         raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
     if not (isinstance(frame_skip, (int, np.integer)) and 1 <= frame_skip <= MAX_FRAME_SKIP):
@@ -80,10 +79,6 @@ def check_env_arguments(
         raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
     if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
         raise ValueError(f"reset_noise_scale must be >= 0, got {reset_noise_scale!r}")
-    for name, value in (("forward_reward_weight", forward_reward_weight),
-                        ("ctrl_cost_weight", ctrl_cost_weight)):
-        if not np.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {value!r}")
 
 
 def noisy_start(
@@ -230,8 +225,10 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             height, camera_name, backend,
         )
         config = as_config(config, DuckConfig.v0)
-        check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
-                            forward_reward_weight, ctrl_cost_weight)
+        check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale)
+        # what is asked of the vehicle (duck_env.tasks; it checks its weights); v1 takes any
+        self.task: Task = SwimForward(forward_reward_weight, ctrl_cost_weight)
+        self.task.bind(1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -244,9 +241,6 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.model, self.data = self.sim.model, self.sim.data
         self.frame_skip = int(frame_skip)
         self.episode_seconds = float(episode_seconds)
-        # what is asked of the vehicle (duck_env.tasks); v1 takes any task
-        self.task: Task = SwimForward(forward_reward_weight, ctrl_cost_weight)
-        self.task.bind(1)
         self._reset_noise_scale = reset_noise_scale
         self._exclude_current_positions_from_observation = (
             exclude_current_positions_from_observation
@@ -358,7 +352,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         out, hull = self.sim.stepper.outputs, self.sim.index.hull_body
         xy_before = out.xpos[0, hull, :2].copy()
         self.data.ctrl[:] = action
-        _, _, diverged = self.sim.advance(self.frame_skip, self.substep_callbacks)
+        _, mean_shaft_power, diverged = self.sim.advance(self.frame_skip,
+                                                         self.substep_callbacks)
         if diverged:
             obs = self._last_obs.copy()
             velocity = np.zeros((1, 2))
@@ -367,7 +362,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             velocity = ((out.xpos[0, hull, :2] - xy_before) / self.dt)[None]
         x_velocity = velocity[:, 0]
         self._last_obs = obs
-        power = mean_power(out)
+        power = mean_shaft_power[None]
         electrical = mean_electrical_power(out, self.config.mechanism, power) \
             if self.version >= 1 else None
         step = self._step_result(x_velocity, action[None], electrical)

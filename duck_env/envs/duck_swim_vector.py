@@ -85,8 +85,8 @@ class DuckSwimVectorEnv(VectorEnv):
                              f"vector env, which resets next step (AutoresetMode.NEXT_STEP); "
                              f"SB3 users get same-step resets from agents.native_vec_env")
         config = as_config(config, DuckConfig.v0)
-        check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale,
-                            forward_reward_weight, ctrl_cost_weight)
+        check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale)
+        task = SwimForward(forward_reward_weight, ctrl_cost_weight)  # checks the weights
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not (
                     isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
@@ -100,7 +100,7 @@ class DuckSwimVectorEnv(VectorEnv):
         self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads, backend=backend)
         self.config, self.num_envs = config, int(num_envs)
         self.frame_skip, self.episode_seconds = int(frame_skip), float(episode_seconds)
-        self._use_task(SwimForward(forward_reward_weight, ctrl_cost_weight))
+        self._use_task(task)
         self._reset_noise_scale = reset_noise_scale
         self._include_position = not exclude_current_positions_from_observation
         self.render_mode = None
@@ -159,11 +159,11 @@ class DuckSwimVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list has {len(seeds)} entries, num_envs={self.num_envs}")
-        task_infos = []
+        task_infos = {}
         for i, s in enumerate(seeds):
             if s is not None:
                 self._rngs[i] = seeding.np_random(s)[0]
-            task_infos.append(self._reset_one(i))
+            task_infos[i] = self._reset_one(i)
         self._autoreset[:] = False
         obs = self._observe()
         self._last_obs[:] = obs
@@ -172,11 +172,17 @@ class DuckSwimVectorEnv(VectorEnv):
         _, terms = self.task.rewards(self._step_result(np.zeros(n), np.zeros((n, 2)),
                                                        electrical))
         info = self._info(np.zeros(n), np.zeros((n, 2)), terms, electrical)
-        mask = np.ones(n, dtype=bool)
-        for key in task_infos[0]:  # the task's draws, in Gymnasium's vector form
-            info[key] = np.array([entry[key] for entry in task_infos])
-            info[f"_{key}"] = mask
+        self._add_task_draws(info, task_infos)
         return obs, info
+
+    def _add_task_draws(self, info: dict[str, Any], draws: dict[int, dict[str, float]]) -> None:
+        """Put the task's reset draws of sub-envs ``draws`` (id -> its reset info) into
+        ``info``, in Gymnasium's vector form (masked to those sub-envs)."""
+        rows = list(draws)
+        for key in next(iter(draws.values()), {}):
+            info[key] = np.zeros(self.num_envs)
+            info[key][rows] = [draws[i][key] for i in rows]
+            info[f"_{key}"] = np.isin(np.arange(self.num_envs), rows)
 
     def reset_at(self, ids: np.ndarray) -> np.ndarray:
         """Reset sub-envs ``ids`` now (same-step autoreset, as SB3 expects) and return the
@@ -233,11 +239,9 @@ class DuckSwimVectorEnv(VectorEnv):
         x_velocity = velocity[:, 0]
         electrical = mean_electrical_power(out, self.config.mechanism, power) \
             if self.version >= 1 else None
-        acted = actions.copy()  # a sub-env reset in this call did not act: it pays nothing
-        acted[resetting] = 0.0
         if electrical is not None:
-            electrical[resetting] = 0.0
-        step = self._step_result(x_velocity, acted, electrical)
+            electrical[resetting] = 0.0  # a sub-env reset in this call drew nothing
+        step = self._step_result(x_velocity, actions, electrical)
         rewards, terms = self.task.rewards(step)
         if len(resetting):  # Gymnasium's next-step autoreset: the reset step pays nothing
             rewards = rewards.copy()
@@ -248,10 +252,7 @@ class DuckSwimVectorEnv(VectorEnv):
         truncated &= ~terminated
         truncated[resetting] = False
         info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
-        for key in next(iter(task_infos.values()), {}):  # the task's draws at an autoreset
-            info[key] = np.zeros(self.num_envs)
-            info[key][resetting] = [task_infos[i][key] for i in resetting]
-            info[f"_{key}"] = self._autoreset.copy()
+        self._add_task_draws(info, task_infos)
         self._last_obs[:] = obs
         self._autoreset = terminated | truncated
         return obs, rewards, terminated, truncated, info

@@ -25,11 +25,6 @@ def observe(outputs: StepOutputs, index: ModelIndex, include_position: bool) -> 
                        include_position)
 
 
-def hull_x(outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
-    """Hull position along world x (N,) (m), a copy."""
-    return outputs.xpos[:, index.hull_body, 0].copy()
-
-
 def mean_power(outputs: StepOutputs) -> np.ndarray:
     """Mean shaft mechanical power (N, 2) (W) over each simulation's last call."""
     return outputs.power_sum / np.maximum(outputs.completed, 1)[:, None]
