@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium as gym
@@ -22,8 +23,10 @@ class DuckSwimSB3VecEnv(VecEnv):
     """
 
     def __init__(self, num_envs: int, env_id: str = duck_env.ENV_ID, **env_kwargs: Any):
-        vector_env = load_env_creator(gym.spec(env_id).vector_entry_point)
-        self.venv = vector_env(num_envs=num_envs, **env_kwargs)
+        spec = gym.spec(env_id)
+        vector_env = load_env_creator(spec.vector_entry_point)
+        # the registered kwargs first (a task's), as gymnasium.make_vec merges them
+        self.venv = vector_env(num_envs=num_envs, **{**copy.deepcopy(spec.kwargs), **env_kwargs})
         self._actions: np.ndarray | None = None
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)

@@ -59,11 +59,14 @@ class SinusoidalPolicy:
         self._angle = structure["shaft_angle"]
         self._speed = structure["shaft_velocity"]
 
-    def reference(self, time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Shaft angle (rad) and rate (rad/s) references, shape (..., 2), at ``time`` (s)."""
+    def reference(self, time: np.ndarray, amplitude: np.ndarray | float | None = None,
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Shaft angle (rad) and rate (rad/s) references, shape (..., 2), at ``time`` (s);
+        ``amplitude`` (rad, broadcast against (..., 2)) replaces S0 if given."""
         omega = 2.0 * math.pi / self.period
         arg = omega * np.asarray(time, dtype=float)[..., None] + self.phases
-        return self.amplitude * np.sin(arg), self.amplitude * omega * np.cos(arg)
+        amplitude = self.amplitude if amplitude is None else amplitude
+        return amplitude * np.sin(arg), amplitude * omega * np.cos(arg)
 
     def predict(
         self,
@@ -74,13 +77,19 @@ class SinusoidalPolicy:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Actions for one observation (obs_dim,) or a batch (n, obs_dim), and the new clocks."""
         obs, batched, clock = batch_and_clock(observation, state, episode_start)
-        angle_ref, rate_ref = self.reference(clock + 0.5 * self.dt)
+        angle_ref, rate_ref = self.reference(clock + 0.5 * self.dt, self.amplitudes(obs))
         torque = self.kp * (angle_ref - obs[:, self._angle]) + self.kd * (
             rate_ref - obs[:, self._speed]
         )
         command = torque / self.torque_limit + obs[:, self._speed] / self.no_load_speed
         action = np.clip(command, -1.0, 1.0).astype(np.float32)
         return (action if batched else action[0]), clock + self.dt
+
+
+    def amplitudes(self, observations: np.ndarray) -> np.ndarray | float:
+        """Stroke amplitude (rad) of each foot for observations (n, obs_dim): S0 for
+        both; a steering law overrides it."""
+        return self.amplitude
 
 
 def _require(name: str, value: float, low: float, high: float, closed: bool = False) -> None:

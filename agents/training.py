@@ -176,8 +176,8 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
     period = config.get("clock_period")
     if period is not None and not (isinstance(period, (int, float)) and period > 0):
         raise ValueError(f"clock_period must be null or > 0, got {period!r}")
-    if config["env_id"] not in (duck_env.ENV_ID, duck_env.ENV_ID_V0):
-        raise ValueError(f"env_id must be one of {[duck_env.ENV_ID, duck_env.ENV_ID_V0]}, "
+    if config["env_id"] not in duck_env.ENV_IDS:
+        raise ValueError(f"env_id must be one of {list(duck_env.ENV_IDS)}, "
                          f"got {config['env_id']!r}")
     build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
     init_from = config.get("init_from")
@@ -304,8 +304,8 @@ def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
 # ---------------------------------------------------------------------------------------
 def default_run_dir(config: dict[str, Any], root: str | os.PathLike = "runs") -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    version = config["env_id"].rsplit("-", 1)[-1]
-    return Path(root) / f"{config['algo']}_duckswim_{version}_seed{config['seed']}_{stamp}"
+    name = config["env_id"].split("/")[-1].lower().replace("-", "_")  # duckswim_v1, ...
+    return Path(root) / f"{config['algo']}_{name}_seed{config['seed']}_{stamp}"
 
 
 def train(

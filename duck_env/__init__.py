@@ -1,7 +1,8 @@
 """duck_env: a Gymnasium/MuJoCo underwater vehicle driven by duck-webbed-foot paddles.
 
-``import duck_env`` registers ``duck_env/DuckSwim-v1`` (the buildable vehicle) and
-``duck_env/DuckSwim-v0`` (the original release, unchanged); ``gymnasium.make(
+``import duck_env`` registers ``duck_env/DuckSwim-v1`` (the buildable vehicle),
+``duck_env/DuckSwim-v0`` (the original release, unchanged) and two tasks on the v1
+vehicle, ``duck_env/DuckHeading-v1`` and ``duck_env/DuckWaypoint-v1``; ``gymnasium.make(
 "duck_env:duck_env/DuckSwim-v1")`` imports this package first, so it needs no prior import.
 """
 
@@ -18,6 +19,7 @@ from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from duck_env.config import DuckConfig, HullConfig, MechanismConfig, StopConfig  # noqa: E402
 from duck_env.sim import DuckSim, SimulationDiverged  # noqa: E402
+from duck_env.tasks import HoldHeading, ReachWaypoint  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -34,7 +36,27 @@ for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
             max_episode_steps=None,  # the env truncates itself at episode_seconds
         )
 
+# Tasks beyond swimming forward, on the v1 vehicle (duck_env.tasks)
+HEADING_ENV_ID = "duck_env/DuckHeading-v1"
+WAYPOINT_ENV_ID = "duck_env/DuckWaypoint-v1"
+# (60 s to a waypoint: the paper's drive needs about 20 s to turn round to one behind it)
+for _id, _kwargs in ((HEADING_ENV_ID, {"task": HoldHeading()}),
+                     (WAYPOINT_ENV_ID, {"task": ReachWaypoint(), "episode_seconds": 60.0})):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="duck_env.envs.duck_swim:DuckSwimV1Env",
+            vector_entry_point="duck_env.envs.duck_swim_vector:DuckSwimV1VectorEnv",
+            kwargs=_kwargs,
+            max_episode_steps=None,
+        )
+
+ENV_IDS = (ENV_ID, ENV_ID_V0, HEADING_ENV_ID, WAYPOINT_ENV_ID)  # every env duck_env registers
+
 __all__ = [
+    "ENV_IDS",
+    "HEADING_ENV_ID",
+    "WAYPOINT_ENV_ID",
     "ENV_ID",
     "ENV_ID_V0",
     "DuckConfig",

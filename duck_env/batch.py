@@ -16,6 +16,7 @@ import numpy as np
 
 from duck_env.config import DuckConfig
 from duck_env.hydro import HydroState
+from duck_env.parameters import default_rows
 from duck_env.sim import DuckSim
 from duck_env.stepping import StepOutputs, make_stepper
 
@@ -48,7 +49,8 @@ class BatchDuckSim:
         self.datas = [mujoco.MjData(self.model) for _ in range(self.num_sims)]
         self.stepper = make_stepper(self.model, self.index, self.tables, self.datas,
                                     int(num_threads), self._template.backend,
-                                    travel=self._template.stepper.travel)
+                                    travel=self._template.stepper.travel,
+                                    parameters=default_rows(self.num_sims, self.config.current))
         self.outputs: StepOutputs = self.stepper.outputs
         for i in range(self.num_sims):
             self.reset(i)

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from duck_env.parameters import check_current
+
 FIN_MODES = ("passive", "locked_open", "locked_closed")
 FIN_MODELS = ("plate", "isolated_strips")
 
@@ -74,6 +76,8 @@ def _coerce_fields(owner: str, cfg: object) -> None:
             if not isinstance(value, (bool, np.bool_)):
                 raise ValueError(f"{label} must be True or False, got {value!r}")
             object.__setattr__(cfg, f.name, bool(value))
+        elif kind == "tuple[float, float, float]":
+            object.__setattr__(cfg, f.name, check_current(value, label))
         elif kind == "str" and not isinstance(value, str):
             raise ValueError(f"{label} must be a string, got {value!r}")
         elif kind in ("HullConfig", "MechanismConfig", "StopConfig") and \
@@ -347,6 +351,10 @@ class DuckConfig:
     ``"locked_closed"``: held at the limit bar / buffer block."""
     gravity: float = 9.81
     """Gravitational acceleration (m/s²)."""
+    current: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Velocity of the water (m/s, world x, y, z), steady and uniform: the Morison forces
+    act on the velocity relative to it (:mod:`duck_env.parameters`). Still water by
+    default; a vector env can give each vehicle its own (``Stepper.parameters``)."""
     timestep: float = 0.00125
     """Physics time step (s): the largest step at which the stops hold within 3° under
     bang-bang drives and halving it changes 30-s distances by ≤ 2 % (the convergence study,

@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from duck_env.parameters import ADDED_MASS_SCALE, CURRENT, DENSITY_RATIO, DRAG_SCALE, default_rows
+
 # Two-point Gauss-Legendre rule on [0, 1]: exact for cubic integrands.
 GAUSS2_NODES = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])
 GAUSS2_WEIGHTS = np.array([0.5, 0.5])
@@ -218,12 +220,15 @@ def plate_munk_couple(twists: np.ndarray, tables: HydroTables) -> np.ndarray:
 
 
 def drag_point_forces(
-    twists: np.ndarray, tables: HydroTables, force_scale: np.ndarray | float = 1.0
+    twists: np.ndarray, tables: HydroTables, force_scale: np.ndarray | float = 1.0,
+    drag_factor: np.ndarray | float = 1.0, lift_factor: np.ndarray | float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Morison drag at every drag point: ``F_i = -k_i v_i |v_i|`` on body axes.
 
-    Args: ``twists`` (..., B, 6) body-frame twists; ``force_scale`` (..., F) the plates'
-    normal-force pair factors g (plate model only). Returns the point forces (..., P, 3)
+    Args: ``twists`` (..., B, 6) body-frame twists relative to the water; ``force_scale``
+    (..., F) the plates' normal-force pair factors g (plate model only); ``drag_factor``
+    and ``lift_factor`` (...) multiply every k and κ (a vehicle's density ratio and drag
+    scale, :mod:`duck_env.parameters`). Returns the point forces (..., P, 3)
     in body axes (N), the resulting body wrenches (..., B, 6) about the body origins, and
     the drag's damping matrices (..., B, 6, 6) ``-∂w/∂ξ = Σ_p G_pᵀ diag(2 k |v|) G_p``.
 
@@ -235,15 +240,19 @@ def drag_point_forces(
     """
     vel = (tables.point_map @ twists[..., tables.point_body, :, None])[..., 0]  # G_p ξ
     speed = np.abs(vel)
-    force = -tables.point_k * vel * speed
-    slope = 2.0 * tables.point_k * speed  # -dF_i/dv_i (kg/s)
+    drag_factor = np.asarray(drag_factor, dtype=np.float64)[..., None, None]
+    lift_factor = np.asarray(lift_factor, dtype=np.float64)[..., None]
+    point_k = tables.point_k * drag_factor
+    point_lift = tables.point_lift * lift_factor
+    force = -point_k * vel * speed
+    slope = 2.0 * point_k * speed  # -dF_i/dv_i (kg/s)
     couple = None
     if tables.plate_model:
         points = tables.plate_points
         force_scale = np.broadcast_to(force_scale, twists.shape[:-2] + tables.plate_row.shape)
         scale = force_scale[..., tables.point_plate[points]]
         v_t, v_n = vel[..., points, 0], vel[..., points, 1]
-        k, kappa = tables.point_k[points, 1], tables.point_lift[points]
+        k, kappa = point_k[..., points, 1], point_lift[..., points]
         attached = np.abs(v_n) * (k * np.abs(v_n) + kappa * np.abs(v_t))
         broadside = k * (v_t * v_t + v_n * v_n)
         stalled = attached > broadside
@@ -260,7 +269,7 @@ def drag_point_forces(
     elif tables.point_lift.any():  # v0's law (only fins have lift, and they are plates in v1)
         # Circulatory normal force of a plate, -κ|v_t|v_n; only its own-axis slope enters
         # the implicit damping (the cross term would make D non-symmetric).
-        circulation = tables.point_lift * speed[..., 0]
+        circulation = point_lift * speed[..., 0]
         force[..., 1] -= circulation * vel[..., 1]
         slope[..., 1] += circulation
     # G_pᵀ F = [p × F, F]
@@ -273,10 +282,13 @@ def drag_point_forces(
     return force, tables.point_select @ wrench, damping.reshape(lead + (6, 6))
 
 
-def buoyancy_wrenches(xmat: np.ndarray, tables: HydroTables) -> np.ndarray:
-    """Body wrenches (..., B, 6) of buoyancy ``ρ g V`` along world +z at each centre of buoyancy."""
+def buoyancy_wrenches(xmat: np.ndarray, tables: HydroTables,
+                      density_ratio: np.ndarray | float = 1.0) -> np.ndarray:
+    """Body wrenches (..., B, 6) of buoyancy ``ρ g V`` along world +z at each centre of
+    buoyancy; ``density_ratio`` (...) scales ρ."""
     up_in_body = xmat[..., tables.buoy_body, 2, :]  # Rᵀ ẑ is the third row of R
-    force = tables.buoy_force[:, None] * up_in_body
+    ratio = np.asarray(density_ratio, dtype=np.float64)[..., None, None]
+    force = (tables.buoy_force[:, None] * ratio) * up_in_body
     wrench = (np.swapaxes(tables.buoy_map, -1, -2) @ force[..., None])[..., 0]
     return tables.buoy_select @ wrench
 
@@ -334,7 +346,7 @@ class HydroState:
     def added_mass(self, qacc: np.ndarray, tables: HydroTables) -> np.ndarray:
         """Added-mass reaction wrenches (B, 6) for the accelerations ``qacc`` of that step."""
         return added_mass_wrenches(self.jacobians, qacc, self.added_mass_bias, tables,
-                                   self.added_mass_scale if tables.plate_model else None)
+                                   self.added_mass_scale)
 
 
 def hydrodynamic_loads(
@@ -347,14 +359,23 @@ def hydrodynamic_loads(
     cdof_dot: np.ndarray,
     qvel: np.ndarray,
     qpos: np.ndarray,
+    parameters: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, HydroState]:
     """Water loads of one substep, for one simulation or a batch (leading axes ``...``).
 
     Args: the hydro bodies' origins ``xpos`` (..., B, 3) and orientations ``xmat``
     (..., B, 3, 3), the point MuJoCo's ``cdof``/``cvel`` refer to ``ref`` (..., B, 3),
     ``cdof`` and ``cdof_dot`` (..., nv, 6), ``qvel`` (..., nv) and ``qpos`` (..., nq), all
-    as left by ``mj_step1``. Returns the explicit generalized force (..., nv) — drag, buoyancy and
-    the velocity-product added-mass terms — the matrix (..., nv, nv) to add to the
+    as left by ``mj_step1``; each simulation's row of the parameter channel
+    ``parameters`` (..., P) (:mod:`duck_env.parameters`; ``None``: nominal, still water).
+
+    In a current U the water's forces depend on the motion relative to it alone (a steady
+    uniform current has no pressure gradient): the twist ξ_r = ξ − (0, U_b), with U_b =
+    Rᵀ U in body axes, replaces ξ, and since U_b turns with the body, dU_b/dt = −ω × U_b,
+    the relative acceleration gains ω × U_b (Fossen's ν_r, ν̇_r).
+
+    Returns the explicit generalized force (..., nv) — drag, buoyancy and the
+    velocity-product added-mass terms — the matrix (..., nv, nv) to add to the
     joint-space inertia — added mass plus ``h·D``, the drag's damping linearized
     implicitly as MuJoCo's own implicit damping — and the per-body state for diagnostics.
     """
@@ -363,19 +384,34 @@ def hydrodynamic_loads(
     twists = (qvel[..., None, None, :] @ jac)[..., 0, :]
     bias_com = tables.dof_mask @ (cdof_dot * qvel[..., :, None])
     bias_accel = (bias_com[..., None, :] @ transforms)[..., 0, :]
-    buoyancy = buoyancy_wrenches(xmat, tables)
-    scale = np.ones(twists.shape[:-1])
+    if parameters is None:
+        parameters = default_rows(1)[0]
+    parameters = np.asarray(parameters, dtype=np.float64)
+    current = parameters[..., None, CURRENT]  # (..., 1, 3)
+    if current.any():  # motion relative to the water (the default row leaves ξ bit for bit)
+        current_body = (current[..., None, :] @ xmat)[..., 0, :]  # U_b = Rᵀ U, (..., B, 3)
+        twists = twists.copy()
+        twists[..., 3:] -= current_body
+        bias_accel = bias_accel.copy()
+        bias_accel[..., 3:] += np.cross(twists[..., :3], current_body)
+    density = parameters[..., DENSITY_RATIO]
+    added = density * parameters[..., ADDED_MASS_SCALE]  # factor on every S
+    buoyancy = buoyancy_wrenches(xmat, tables, density)
+    scale = np.ones(twists.shape[:-1]) * added[..., None]
+    drag_factor = density * parameters[..., DRAG_SCALE]
     if not tables.plate_model:
-        _, drag, damping = drag_point_forces(twists, tables)
-        am_bias = added_mass_bias(twists, bias_accel, tables)
+        _, drag, damping = drag_point_forces(twists, tables, 1.0, drag_factor, density)
+        am_bias = added_mass_bias(twists, bias_accel, tables, scale)
         qfrc = generalized_force(jac, drag + buoyancy + am_bias)
-        inertia = generalized_inertia(jac, tables.added_mass + timestep * damping)
+        inertia = generalized_inertia(jac, scale[..., None, None] * tables.added_mass
+                                      + timestep * damping)
     else:
         mass, slope, force = plate_factors(qpos[..., tables.plate_qpos], tables)
+        slope = slope * added[..., None]
         rate = np.zeros_like(scale)
-        scale[..., tables.plate_row] = mass
+        scale[..., tables.plate_row] = mass * added[..., None]
         rate[..., tables.plate_row] = slope * qvel[..., tables.plate_dof]
-        _, drag, damping = drag_point_forces(twists, tables, force)
+        _, drag, damping = drag_point_forces(twists, tables, force, drag_factor, density)
         am_bias = added_mass_bias(twists, bias_accel, tables, scale, rate)
         qfrc = generalized_force(jac, drag + buoyancy + am_bias)
         # Lagrange's ∂T/∂θ of the pair's kinetic energy ½ f(θ) ξᵀSξ, on each hinge

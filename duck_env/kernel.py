@@ -42,6 +42,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from duck_env import parameters
+
 SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
 BACKENDS = ("auto", "c", "numpy")
 ERROR_SIZE = 256  # bytes of MuJoCo error message kept per simulation (as in the C)
@@ -85,6 +87,7 @@ class _Tables(ctypes.Structure):
         ("travel_gain", ctypes.c_double), ("travel_torque_limit", ctypes.c_double),
         ("travel_back_emf", ctypes.c_double), ("travel_low", ctypes.c_double),
         ("travel_high", ctypes.c_double),
+        ("nparam", ctypes.c_int), ("params", _double_p),
     ]
 
 
@@ -337,6 +340,7 @@ def _load_library() -> ctypes.CDLL:
             raise KernelUnavailable(f"duck_{name} is {size} bytes in C but "
                                     f"{ctypes.sizeof(struct)} in kernel.py; rebuild")
     _check_layout(lib)
+    _check_parameters(lib)
     if lib.duck_error_size() != ERROR_SIZE:
         raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and kernel.py")
     lib.duck_advance.restype = ctypes.c_int
@@ -369,6 +373,22 @@ def _check_layout(lib: ctypes.CDLL) -> None:
             raise KernelUnavailable(
                 f"{struct.__name__} in kernel.py does not match its C struct from field "
                 f"{first} (C: {in_c[first:first + 1]}, Python: {mirror[first:first + 1]})")
+
+
+def _check_parameters(lib: ctypes.CDLL) -> None:
+    """``KernelUnavailable`` unless the kernel's parameter columns are
+    :data:`duck_env.parameters.NAMES`, in order."""
+    lib.duck_parameter.restype = ctypes.c_int
+    lib.duck_parameter.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_char_p)]
+    name = ctypes.c_char_p()
+    count = lib.duck_parameter(-1, ctypes.byref(name))
+    in_c = []
+    for i in range(count):
+        lib.duck_parameter(i, ctypes.byref(name))
+        in_c.append(name.value.decode())
+    if tuple(in_c) != parameters.NAMES:
+        raise KernelUnavailable(f"the kernel's parameter columns {in_c} are not "
+                                f"duck_env.parameters.NAMES {list(parameters.NAMES)}")
 
 
 def pointer(array: np.ndarray, kind=_double_p):

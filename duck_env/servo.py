@@ -53,9 +53,12 @@ class TravelLimit:
 
 
 def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.ndarray,
-                           limit: TravelLimit) -> np.ndarray:
+                           limit: TravelLimit, supply: np.ndarray | float = 1.0) -> np.ndarray:
     """The command (..., 2) the drive applies for ``command`` at shaft ``angle`` (rad) and
-    ``speed`` (rad/s), each (..., 2).
+    ``speed`` (rad/s), each (..., 2), from a supply at ``supply`` × its rated voltage.
+
+    The applied command is the voltage over the rated one, so a sagging supply (< 1)
+    scales the caller's command first and bounds the result to ±``supply``.
 
     Towards the + stop the shaft may move at most ω_max = √(2·a·d + (aT)²) − aT with
     d = φ_high − φ (braking at a, ending linearly as d/T); the drive
@@ -63,7 +66,7 @@ def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.nda
     mirrors it towards the − stop, and keeps the result in [-1, 1]. Far from the stops
     the caps lie beyond ±1 and ``command`` passes bit for bit.
     """
-    command = np.asarray(command, dtype=np.float64)
+    command = np.asarray(command, dtype=np.float64) * supply
     if limit.deceleration <= 0.0:
         return command
     angle, speed = np.asarray(angle), np.asarray(speed)
@@ -73,9 +76,9 @@ def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.nda
     towards_low = at - np.sqrt(2.0 * a * np.maximum(angle - limit.low, 0.0) + at * at)
     high = (back + limit.gain * (towards_high - speed)) / limit.torque_limit
     low = (back + limit.gain * (towards_low - speed)) / limit.torque_limit
-    # then the command range [-1, 1], where MuJoCo's ctrlrange clamps it anyway
+    # then the supply's range (the rated one is [-1, 1], where MuJoCo's ctrlrange clamps)
     capped = np.maximum(np.minimum(command, high), low)
-    return np.maximum(np.minimum(capped, 1.0), -1.0)
+    return np.maximum(np.minimum(capped, supply), -supply)
 
 
 def electrical_power(mean_command_torque: np.ndarray, mean_mechanical: np.ndarray,

@@ -16,6 +16,7 @@ from duck_env.config import DuckConfig
 from duck_env.elements import build_hydro_tables
 from duck_env.hydro import HydroState
 from duck_env.model import build_model
+from duck_env.parameters import default_rows
 from duck_env.servo import TravelLimit
 from duck_env.stepping import (
     DIVERGENCE_SPEED,
@@ -64,7 +65,8 @@ class DuckSim:
         if hydrodynamics:
             self._calibrate_constraint_weights()
         self.stepper = make_stepper(self.model, self.index, self.tables, [self.data],
-                                    backend=backend, travel=TravelLimit.of(self.config.mechanism))
+                                    backend=backend, travel=TravelLimit.of(self.config.mechanism),
+                                    parameters=default_rows(1, self.config.current))
         self.reset()
 
     @property

@@ -28,6 +28,7 @@ from duck_env import kernel
 from duck_env.diagnostics import fin_thrust, hull_axial_drag
 from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
 from duck_env.model import ModelIndex
+from duck_env.parameters import NUM_PARAMETERS, SUPPLY_VOLTAGE, default_rows
 from duck_env.servo import TravelLimit, travel_limited_command
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up.
@@ -142,8 +143,10 @@ class Stepper:
     """Advances simulations ``datas`` (``MjData`` of ``model``) and records ``outputs``.
 
     Args: ``model``, its ``index`` and hydro ``tables``, the ``datas`` (row i of the
-    outputs is ``datas[i]``), ``num_threads`` (used by the compiled kernel) and the servo
-    drive's ``travel`` limit (``None``: off). Each substep the drive's command, the
+    outputs is ``datas[i]``), ``num_threads`` (used by the compiled kernel), the servo
+    drive's ``travel`` limit (``None``: off) and the initial rows of the parameter
+    channel ``parameters`` (N, P) (default: nominal, still water; see
+    :mod:`duck_env.parameters`). Each substep the drive's command, the
     caller's ``ctrl`` capped by the travel limit, is in ``data.ctrl``; between calls
     ``data.ctrl`` holds the caller's. A stepper is not thread-safe: call it from one
     Python thread at a time.
@@ -153,10 +156,16 @@ class Stepper:
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
-                 outputs: StepOutputs | None = None, travel: TravelLimit | None = None):
+                 outputs: StepOutputs | None = None, travel: TravelLimit | None = None,
+                 parameters: np.ndarray | None = None):
         self.model, self.index, self.tables, self.datas = model, index, tables, datas
         self.num_threads = int(num_threads)
         self.travel = travel
+        # the per-simulation parameter channel (duck_env.parameters), read every substep;
+        # write rows in place (the kernel holds its address)
+        self.parameters = default_rows(len(datas))
+        if parameters is not None:
+            self.parameters[:] = parameters
         if outputs is None:
             outputs = StepOutputs.allocate(model, tables, len(datas))
         self.outputs = outputs
@@ -272,13 +281,13 @@ class NumpyStepper(Stepper):
         state = None
         for _ in range(nsub):
             for i in active:
-                self._limit_travel(datas_all[i], commands[i])
+                self._limit_travel(i, commands[i])
             active = [i for i in active if self._guarded(i, mujoco.mj_step1)]
             if not active:
                 break
             datas = [datas_all[i] for i in active]
             if hydrodynamics:
-                state = self._apply_loads(datas)
+                state = self._apply_loads(active)
             survivors = []
             for k, (i, data) in enumerate(zip(active, datas, strict=True)):
                 if not (self._guarded(i, mujoco.mj_factorM) if hydrodynamics else True):
@@ -307,14 +316,17 @@ class NumpyStepper(Stepper):
                 moved = out.completed[i] > 0 and not out.diverged[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
 
-    def _limit_travel(self, data: mujoco.MjData, command: np.ndarray) -> None:
-        """Put the drive's command for the coming substep into ``data.ctrl``."""
-        ix = self.index
+    def _limit_travel(self, i: int, command: np.ndarray) -> None:
+        """Put the drive's command for simulation ``i``'s coming substep into its ctrl."""
+        ix, data = self.index, self.datas[i]
         data.ctrl[:] = command
+        supply = self.parameters[i, SUPPLY_VOLTAGE]
         if self.travel is not None:
             data.ctrl[ix.actuators] = travel_limited_command(
                 command[ix.actuators], data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
-                self.travel)
+                self.travel, supply)
+        elif supply != 1.0:
+            data.ctrl[ix.actuators] = command[ix.actuators] * supply
 
     def _guarded(self, i: int, function) -> bool:
         """``function(model, datas[i])``; False, with simulation ``i`` flagged and the
@@ -329,8 +341,9 @@ class NumpyStepper(Stepper):
             return False
         return True
 
-    def _apply_loads(self, datas: list[mujoco.MjData]) -> HydroState:
+    def _apply_loads(self, active: list[int]) -> HydroState:
         model, bodies, roots = self.model, self._bodies, self._roots
+        datas = [self.datas[i] for i in active]
         qfrc, inertia, state = hydrodynamic_loads(
             self.tables, model.opt.timestep,
             _stacked([d.xpos[bodies] for d in datas]),
@@ -338,6 +351,7 @@ class NumpyStepper(Stepper):
             _stacked([d.subtree_com[roots] for d in datas]),
             _stacked([d.cdof for d in datas]), _stacked([d.cdof_dot for d in datas]),
             _stacked([d.qvel for d in datas]), _stacked([d.qpos for d in datas]),
+            self.parameters[active],
         )
         m_add = inertia.reshape(len(datas), -1)[:, self._m_index]
         for k, data in enumerate(datas):
@@ -412,7 +426,8 @@ class CompiledStepper(Stepper):
             nplate=len(tables.plate_row), nstrip=len(tables.plate_strip_mass),
             plate_chord=tables.plate_chord, plate_mass_folded=tables.plate_mass_folded,
             plate_mass_open=tables.plate_mass_open, plate_force_folded=tables.plate_force_folded,
-            **_travel_fields(self.travel),
+            **_travel_fields(self.travel), nparam=NUM_PARAMETERS,
+            params=kernel.pointer(self.parameters),
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
                for name, a in arrays.items()},
         )
@@ -452,7 +467,8 @@ class CompiledStepper(Stepper):
         # (through memo, so an owner's references to them get the same copies)
         copied = type(self)(*(copy.deepcopy(x, memo) for x in (
             self.model, self.index, self.tables, self.datas)), self.num_threads,
-            outputs=copy.deepcopy(self.outputs, memo), travel=self.travel)
+            outputs=copy.deepcopy(self.outputs, memo), travel=self.travel,
+            parameters=self.parameters)
         copied.fresh[:] = self.fresh
         memo[id(self)] = copied
         return copied
@@ -482,10 +498,11 @@ def _rows(state: HydroState, keep: np.ndarray) -> HydroState:
 
 def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
-                 backend: str | None = None, travel: TravelLimit | None = None) -> Stepper:
+                 backend: str | None = None, travel: TravelLimit | None = None,
+                 parameters: np.ndarray | None = None) -> Stepper:
     """The stepper of ``backend`` (``auto``/``c``/``numpy``; default ``DUCK_ENV_BACKEND``)."""
     kind = CompiledStepper if kernel.resolve_backend(backend) == "c" else NumpyStepper
-    return kind(model, index, tables, datas, num_threads, travel=travel)
+    return kind(model, index, tables, datas, num_threads, travel=travel, parameters=parameters)
 
 
 def _m_address(model: mujoco.MjModel) -> np.ndarray:

@@ -24,9 +24,10 @@ import numpy as np
 import pytest
 from conftest import ENV_ID
 
-from duck_env import DuckConfig, DuckSim, SimulationDiverged, kernel
+from duck_env import DuckConfig, DuckSim, SimulationDiverged, kernel, parameters
 from duck_env.batch import BatchDuckSim
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
+from duck_env.parameters import SimParameters
 from duck_env.stepping import StepOutputs
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32",
@@ -105,16 +106,27 @@ def fresh_library():
 
 # Equivalence of the two backends ------------------------------------------------------
 
+# a parameter-channel row unlike the default in every column: current, density ratio,
+# drag, added-mass and supply-voltage scales
+MOVING_WATER = SimParameters(current=(0.3, -0.2, 0.1), density_ratio=1.03, drag_scale=1.3,
+                             added_mass_scale=0.8, supply_voltage=0.9).row()
+
+
+@pytest.mark.parametrize("water", ["still", "moving"])
 @pytest.mark.parametrize("name", CONFIGS)
-def test_one_substep_matches_numpy_reference(name):
+def test_one_substep_matches_numpy_reference(name, water):
     """Law: from the same random state (any hull orientation, speeds of a few m/s and
     rad/s, stops engaged or not) one substep of the C kernel equals the NumPy reference to
     a relative 1e-12 of each array's largest entry: the water loads (qfrc_applied), the
     modified joint-space inertia data.M and its factor qLD, the resulting qacc, qpos, qvel
     and constraint forces, and every per-simulation record (Jacobians, drag, buoyancy,
-    added-mass bias, fin thrust, hull drag, stop torques, power); counters exactly."""
+    added-mass bias, fin thrust, hull drag, stop torques, power); counters exactly. Also
+    with a current and every coefficient scale of the parameter channel set."""
     config = CONFIGS[name]
     sims = {backend: DuckSim(config, backend=backend) for backend in BACKENDS}
+    if water == "moving":
+        for sim in sims.values():
+            sim.stepper.parameters[0] = MOVING_WATER
     assert {b: s.backend for b, s in sims.items()} == {b: b for b in BACKENDS}
     ref, comp = sims["numpy"], sims["c"]
     rng = np.random.default_rng(list(CONFIGS).index(name))
@@ -719,3 +731,15 @@ def test_ctypes_mirrors_match_the_c_structs_field_by_field(monkeypatch):
     monkeypatch.setattr(kernel, "_Tables", swapped)
     with pytest.raises(kernel.KernelUnavailable, match="does not match its C struct"):
         kernel._check_layout(lib)
+
+
+def test_kernel_parameter_columns_match_the_python_channel(monkeypatch):
+    """Layout contract of the parameter channel: the kernel's columns are
+    duck_env.parameters.NAMES in order; a reordered Python list is refused."""
+    lib = kernel.load_library()
+    kernel._check_parameters(lib)
+    names = list(parameters.NAMES)
+    names[3], names[4] = names[4], names[3]
+    monkeypatch.setattr(parameters, "NAMES", tuple(names))
+    with pytest.raises(kernel.KernelUnavailable, match="parameter columns"):
+        kernel._check_parameters(lib)

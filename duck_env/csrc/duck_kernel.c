@@ -67,7 +67,18 @@ typedef struct {
   double travel_torque_limit;  /* τ_s (N·m) */
   double travel_back_emf;    /* τ_s/ω0 (N·m per rad/s) */
   double travel_low, travel_high;  /* end stops (rad) */
+  /* the per-simulation parameter channel (duck_env.parameters): row i of params is
+     simulation i's, nparam columns in DUCK_PARAMETERS order */
+  int nparam;
+  const double* params;
 } duck_tables;
+
+/* Columns of a parameter row, in duck_env.parameters.NAMES order (checked at load). */
+#define DUCK_PARAMETERS(X) \
+  X(current_x) X(current_y) X(current_z) X(density_ratio) X(drag_scale) \
+  X(added_mass_scale) X(supply_voltage)
+#define DUCK_PARAM_ENUM(name) P_##name,
+enum { DUCK_PARAMETERS(DUCK_PARAM_ENUM) NPARAM };
 
 /* Per-simulation outputs, each an array with one row per simulation of the batch. */
 typedef struct {
@@ -179,24 +190,30 @@ static double sign(double x) { return (x > 0.0) - (x < 0.0); }
    and h·D to d->M. jac (B,nv,6), drag/buoy/bias (B,6) and scale (B) receive the per-body
    state. The plate model's pieces follow duck_env.hydro (plate_factors, plate_munk_couple,
    drag_point_forces) term by term. */
-static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, double* jac,
-                        double* drag, double* buoy, double* bias, double* scale) {
+static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const double* prm,
+                        double* jac, double* drag, double* buoy, double* bias, double* scale) {
   const int nv = t->nv, nb = t->nbody;
   const double h = m->opt.timestep;
+  /* this simulation's water: density, coefficient scales and current (world, m/s) */
+  const double density = prm[P_density_ratio];
+  const double added = density * prm[P_added_mass_scale];  /* factor on every S */
+  const double drag_factor = density * prm[P_drag_scale];
+  const double* current = prm + P_current_x;
+  const int moving_water = current[0] != 0.0 || current[1] != 0.0 || current[2] != 0.0;
   double twist[nb][6], inertia[nb][36], ya[nb][nv][6], rate[nb];
   double fin_force_scale[t->nplate > 0 ? t->nplate : 1], fin_slope[t->nplate > 0 ? t->nplate : 1];
   int chain[nb][nv], nchain[nb];
 
   for (int b = 0; b < nb; b++) {
-    scale[b] = 1.0;
+    scale[b] = added;
     rate[b] = 0.0;
   }
   const double rise = t->plate_mass_open - t->plate_mass_folded;
   for (int f = 0; f < t->nplate; f++) {
     const double angle = d->qpos[t->plate_qpos[f]], sn = sin(angle), sin2 = sn * sn;
     const int row = t->plate_row[f];
-    scale[row] = t->plate_mass_folded + rise * sin2;
-    fin_slope[f] = rise * sin(2.0 * angle);
+    scale[row] = (t->plate_mass_folded + rise * sin2) * added;
+    fin_slope[f] = (rise * sin(2.0 * angle)) * added;
     rate[row] = fin_slope[f] * d->qvel[t->plate_dof[f]];
     fin_force_scale[f] = t->plate_force_folded + (1.0 - t->plate_force_folded) * sin2;
   }
@@ -225,11 +242,18 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
         bias_world[k] += cdof_dot[k] * qv;
       }
     }
+    double accel[6], inertial[6], momentum[6], c1[3], c2[3], c3[3];
+    motion_to_body(R, arm, bias_world, accel);
+    if (moving_water) {  /* motion relative to the water: ξ − (0, U_b), α + (0, ω × U_b) */
+      double current_body[3], turn[3];
+      to_body(R, current, current_body);
+      for (int k = 0; k < 3; k++) xi[3 + k] -= current_body[k];
+      cross(xi, current_body, turn);
+      for (int k = 0; k < 3; k++) accel[3 + k] += turn[k];
+    }
     memcpy(twist[b], xi, sizeof xi);
     /* added-mass velocity-product wrench -(S α_bias + ξ ×* S ξ) */
     const double* S = t->added_mass + 36 * b;
-    double accel[6], inertial[6], momentum[6], c1[3], c2[3], c3[3];
-    motion_to_body(R, arm, bias_world, accel);
     mat6_vec(S, accel, inertial);
     mat6_vec(S, twist[b], momentum);
     cross(twist[b], momentum, c1);          /* ω × τ */
@@ -237,8 +261,8 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
     cross(twist[b], momentum + 3, c3);      /* ω × f */
     if (t->nplate == 0) {
       for (int i = 0; i < 3; i++) {
-        bias[6 * b + i] = -(inertial[i] + c1[i] + c2[i]);
-        bias[6 * b + 3 + i] = -(inertial[3 + i] + c3[i]);
+        bias[6 * b + i] = -(scale[b] * (inertial[i] + c1[i] + c2[i]));
+        bias[6 * b + 3 + i] = -(scale[b] * (inertial[3 + i] + c3[i]));
       }
     } else {  /* -(f (S α + ξ ×* Sξ) + ḟ Sξ) */
       for (int i = 0; i < 3; i++) {
@@ -269,7 +293,9 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
   for (int p = 0; p < t->npoint; p++) {
     const int b = t->point_body[p];
     const double* pos = t->point_pos + 3 * p;
-    const double* k = t->point_k + 3 * p;
+    const double k[3] = {t->point_k[3 * p] * drag_factor, t->point_k[3 * p + 1] * drag_factor,
+                         t->point_k[3 * p + 2] * drag_factor};
+    const double lift = t->point_lift[p] * density;
     double w_p[3], vel[3], speed[3], force[3], slope[3], torque[3];
     cross(twist[b], pos, w_p);
     for (int i = 0; i < 3; i++) {
@@ -284,7 +310,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
       /* drag + circulation, bounded by a broadside plate's force (stall); the circulatory
          part at the quarter chord from the leading edge */
       const double g = fin_force_scale[plate], vt = vel[0], vn = vel[1], kk = k[1];
-      const double kappa = t->point_lift[p];
+      const double kappa = lift;
       const double attached = fabs(vn) * (kk * fabs(vn) + kappa * fabs(vt));
       const double broadside = kk * (vt * vt + vn * vn);
       const int stalled = attached > broadside;
@@ -294,8 +320,8 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
       slope[1] = g * (2.0 * kk * fabs(vn) + (stalled ? 0.0 : kappa * fabs(vt)));
       const double quarter = 0.5 * t->plate_chord + 0.25 * t->plate_chord * sign(vt);
       couple = (quarter - pos[0]) * circulation;
-    } else if (t->point_lift[p] != 0.0) {
-      const double circulation = t->point_lift[p] * speed[0];
+    } else if (lift != 0.0) {
+      const double circulation = lift * speed[0];
       force[1] -= circulation * vel[1];
       slope[1] += circulation;
     }
@@ -313,8 +339,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
     const double* S = t->added_mass + 36 * b;
     for (int i = 0; i < 6; i++)
       for (int j = i; j < 6; j++) {
-        const double a = (t->nplate ? scale[b] * S[6 * i + j] : S[6 * i + j])
-                         + inertia[b][6 * i + j];
+        const double a = scale[b] * S[6 * i + j] + inertia[b][6 * i + j];
         inertia[b][6 * i + j] = a;
         inertia[b][6 * j + i] = a;
       }
@@ -324,8 +349,8 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, doubl
   for (int q = 0; q < t->nbuoy; q++) {
     const int b = t->buoy_body[q];
     const double* R = d->xmat + 9 * t->body_id[b];
-    const double f[3] = {t->buoy_force[q] * R[6], t->buoy_force[q] * R[7],
-                         t->buoy_force[q] * R[8]};
+    const double weight = t->buoy_force[q] * density;
+    const double f[3] = {weight * R[6], weight * R[7], weight * R[8]};
     double torque[3];
     cross(t->buoy_pos + 3 * q, f, torque);
     for (int i = 0; i < 3; i++) {
@@ -399,8 +424,7 @@ static void read_forces(const duck_tables* t, const mjData* d, const double* jac
       for (int k = 0; k < 6; k++) accel[k] += d->qacc[n] * Y[k];
     }
     mat6_vec(t->added_mass + 36 * b, accel, reaction);
-    if (t->nplate)
-      for (int k = 0; k < 6; k++) reaction[k] = scale[b] * reaction[k];
+    for (int k = 0; k < 6; k++) reaction[k] = scale[b] * reaction[k];
     for (int k = 0; k < 6; k++) wrench[k] = drag[6 * b + k] + (bias[6 * b + k] - reaction[k]);
     const double* R = d->xmat + 9 * t->body_id[b];
     double thrust = 0.0;
@@ -451,10 +475,12 @@ static void snapshot(const duck_tables* t, const mjModel* m, mjData* d,
 
 /* The drive's command for substep: the caller's `command`, capped near the end stops
    (duck_env.servo.travel_limited_command, same operations in the same order). */
-static void limit_travel(const duck_tables* t, mjData* d, const double* command) {
+static void limit_travel(const duck_tables* t, mjData* d, const double* command,
+                         const double* prm) {
+  const double supply = prm[P_supply_voltage];  /* the applied command is a voltage ratio */
   for (int s = 0; s < t->npower; s++) {
     const int actuator = t->power_actuator[s];
-    double u = command[actuator];
+    double u = command[actuator] * supply;
     if (t->travel_deceleration > 0.0) {
       const double angle = d->qpos[t->power_qpos[s]], speed = d->qvel[t->power_dof[s]];
       const double back = t->travel_back_emf * speed;
@@ -466,8 +492,8 @@ static void limit_travel(const duck_tables* t, mjData* d, const double* command)
       /* comparisons, not fmin/fmax: a NaN command stays NaN, as np.minimum keeps it */
       if (u > high) u = high;
       if (u < low) u = low;
-      if (u > 1.0) u = 1.0;  /* the drive's command range (MuJoCo clamps ctrl the same) */
-      if (u < -1.0) u = -1.0;
+      if (u > supply) u = supply;  /* the supply's range (MuJoCo's ctrlrange is the rated) */
+      if (u < -supply) u = -supply;
     }
     d->ctrl[actuator] = u;
   }
@@ -480,6 +506,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   double* power_sum = out->power_sum + (size_t)i * t->npower;
   double* command_torque_sum = out->command_torque_sum + (size_t)i * t->npower;
   double* applied = out->command + (size_t)i * t->npower;
+  const double* prm = t->params + (size_t)i * t->nparam;
   out->completed[i] = 0;
   for (int s = 0; s < t->npower; s++) power_sum[s] = command_torque_sum[s] = 0.0;
   if (ctrl) memcpy(d->ctrl, ctrl + (size_t)i * m->nu, m->nu * sizeof(double));
@@ -501,10 +528,10 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   error_text = out->error + (size_t)i * ERROR_SIZE;
   if (!out->diverged[i]) {
     for (int step = 0; step < nsub; step++) {
-      limit_travel(t, d, command);
+      limit_travel(t, d, command, prm);
       mj_step1(m, d);
       if (hydrodynamics) {
-        water_loads(t, m, d, jac, out->drag + i * per_body, out->buoyancy + i * per_body,
+        water_loads(t, m, d, prm, jac, out->drag + i * per_body, out->buoyancy + i * per_body,
                     out->added_mass_bias + i * per_body,
                     out->added_mass_scale + (size_t)i * t->nbody);
         mj_factorM(m, d);
@@ -694,7 +721,7 @@ int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
   X(plate_strip_pos) X(plate_strip_mass) X(plate_chord) X(plate_mass_folded) \
   X(plate_mass_open) X(plate_force_folded) X(joint_slot) X(power_qpos) \
   X(travel_deceleration) X(travel_time) X(travel_gain) X(travel_torque_limit) \
-  X(travel_back_emf) X(travel_low) X(travel_high)
+  X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params)
 #define DUCK_OUTPUTS_FIELDS(X) \
   X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
   X(command_torque_sum) X(completed) X(diverged) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \
@@ -706,6 +733,13 @@ static const char* const tables_names[] = {DUCK_TABLES_FIELDS(DUCK_NAME)};
 static const size_t tables_offsets[] = {DUCK_TABLES_FIELDS(DUCK_TABLES_OFFSET)};
 static const char* const outputs_names[] = {DUCK_OUTPUTS_FIELDS(DUCK_NAME)};
 static const size_t outputs_offsets[] = {DUCK_OUTPUTS_FIELDS(DUCK_OUTPUTS_OFFSET)};
+static const char* const parameter_names[] = {DUCK_PARAMETERS(DUCK_NAME)};
+
+/* Column i of a parameter row: its name; returns the column count (NPARAM). */
+int duck_parameter(int i, const char** name) {
+  if (i >= 0 && i < NPARAM) *name = parameter_names[i];
+  return NPARAM;
+}
 
 /* Field i of struct `which` (0: duck_tables, 1: duck_outputs): its name and offset (bytes);
    returns the struct's field count (name and offset untouched if i is out of range). */

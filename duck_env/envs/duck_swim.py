@@ -23,6 +23,7 @@ from duck_env.envs.readout import (
 )
 from duck_env.model import ModelIndex
 from duck_env.observation import observation_space, observation_structure
+from duck_env.randomization import Randomization, episode_water, water_info
 from duck_env.sim import DuckSim
 from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
 
@@ -229,6 +230,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         # what is asked of the vehicle (duck_env.tasks; it checks its weights); v1 takes any
         self.task: Task = SwimForward(forward_reward_weight, ctrl_cost_weight)
         self.task.bind(1)
+        self.randomization: Randomization | None = None  # v1 takes randomize=...
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -328,20 +330,27 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         super().reset(seed=seed)
         self.sim.reset(*noisy_start(self.sim.config, self.sim.index, self._rest_qpos,
                                     self.model.nv, self._reset_noise_scale, self.np_random))
+        water = episode_water(self.config, self.randomization, self.task, 0, self.np_random)
+        self.sim.stepper.parameters[0] = water.row()
         task_info = self.task.reset(0, self.np_random)
+        if self.version >= 1:
+            task_info = {**water_info(water, self.config.rho), **task_info}
         self._last_obs = self._get_obs()
         if self.render_mode == "human":
             self.render()
         electrical = np.zeros((1, 2)) if self.version >= 1 else None
-        _, terms = self.task.rewards(self._step_result(np.zeros(1), np.zeros((1, 2)),
-                                                       electrical))
-        info = self._info(np.zeros(1), np.zeros((1, 2)), terms, electrical)
+        step = self._step_result(np.zeros(1), np.zeros((1, 2)), electrical)
+        _, terms = self.task.rewards(step)
+        info = self._info(np.zeros(1), np.zeros((1, 2)), {**terms, **self.task.info(step)},
+                          electrical)
         return self._last_obs, {**info, **task_info}
 
     def _step_result(self, x_velocity: np.ndarray, actions: np.ndarray,
-                     electrical: np.ndarray | None) -> StepResult:
+                     electrical: np.ndarray | None,
+                     y_velocity: np.ndarray | None = None) -> StepResult:
         return StepResult(x_velocity, actions, electrical, self.sim.stepper.outputs,
-                          self.sim.index)
+                          self.sim.index, np.zeros_like(x_velocity) if y_velocity is None
+                          else y_velocity, self.dt)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         with self._guard("step"):
@@ -365,8 +374,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         power = mean_shaft_power[None]
         electrical = mean_electrical_power(out, self.config.mechanism, power) \
             if self.version >= 1 else None
-        step = self._step_result(x_velocity, action[None], electrical)
+        step = self._step_result(x_velocity, action[None], electrical, velocity[:, 1])
         reward, terms = self.task.rewards(step)
+        terms = {**terms, **self.task.info(step)}
         terminated = diverged or bool(self.task.terminated(step)[0])
         truncated = episode_over(out.time[0], self.episode_seconds, self.model.opt.timestep)
         info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
@@ -434,6 +444,13 @@ class DuckSwimV1Env(DuckSwimEnv):
     * ``task`` (default ``None``: :class:`duck_env.tasks.SwimForward` of the three weights):
       any :class:`duck_env.tasks.Task`, which then sets the reward, its ``info`` terms,
       extra observation entries and termination (``docs/extending.md``).
+    * ``randomize`` (default ``None``: off): domain randomization, a new water density,
+      current, drag and added-mass coefficients and servo supply voltage every episode
+      from the env's seeded RNG (``True``: the default ranges of
+      :class:`duck_env.randomization.Randomization`, or a ``Randomization`` or a dict of
+      its fields); every v1 reset ``info`` reports the episode's ``water_current`` (m/s,
+      world), ``water_density`` (kg/m³), ``drag_scale``, ``added_mass_scale`` and
+      ``supply_voltage``. ``config.current`` sets a steady current for every episode.
     * ``config`` may also be a nested dict of :class:`~duck_env.config.DuckConfig` fields
       (``{"mechanism": {"torque_limit": 2.0}}``, as a YAML file gives).
     * ``info`` per mechanism (left, right): ``shaft_angle`` (rad), ``shaft_speed`` (rad/s),
@@ -475,10 +492,12 @@ class DuckSwimV1Env(DuckSwimEnv):
         backend: str | None = None,
         energy_cost_weight: float = 0.0,
         task: Task | None = None,
+        randomize: bool | dict | Randomization | None = None,
     ):
         config = as_config(config, DuckConfig)
         if frame_skip is None:
             frame_skip = control_frame_skip(config)
+        randomization = Randomization.of(randomize)
         super().__init__(
             config, frame_skip, episode_seconds, forward_reward_weight, ctrl_cost_weight,
             reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
@@ -487,8 +506,9 @@ class DuckSwimV1Env(DuckSwimEnv):
         utils.EzPickle.__init__(
             self, config, frame_skip, episode_seconds, forward_reward_weight, ctrl_cost_weight,
             reset_noise_scale, exclude_current_positions_from_observation, render_mode, width,
-            height, camera_name, backend, energy_cost_weight, task,
+            height, camera_name, backend, energy_cost_weight, task, randomize,
         )
+        self.randomization = randomization
         self.task = v1_task(task, forward_reward_weight, ctrl_cost_weight, energy_cost_weight)
         self.task.bind(1)
         self.observation_space = with_task_entries(self.observation_space, self.task)

@@ -38,6 +38,7 @@ from duck_env.envs.readout import (
     step_info,
 )
 from duck_env.observation import observation_space, observation_structure
+from duck_env.randomization import Randomization, episode_water, water_info
 from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
 
 
@@ -101,6 +102,7 @@ class DuckSwimVectorEnv(VectorEnv):
         self.config, self.num_envs = config, int(num_envs)
         self.frame_skip, self.episode_seconds = int(frame_skip), float(episode_seconds)
         self._use_task(task)
+        self.randomization: Randomization | None = None  # v1 takes randomize=...
         self._reset_noise_scale = reset_noise_scale
         self._include_position = not exclude_current_positions_from_observation
         self.render_mode = None
@@ -169,9 +171,10 @@ class DuckSwimVectorEnv(VectorEnv):
         self._last_obs[:] = obs
         n = self.num_envs
         electrical = np.zeros((n, 2)) if self.version >= 1 else None
-        _, terms = self.task.rewards(self._step_result(np.zeros(n), np.zeros((n, 2)),
-                                                       electrical))
-        info = self._info(np.zeros(n), np.zeros((n, 2)), terms, electrical)
+        step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
+        _, terms = self.task.rewards(step)
+        info = self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
+                          electrical)
         self._add_task_draws(info, task_infos)
         return obs, info
 
@@ -179,8 +182,8 @@ class DuckSwimVectorEnv(VectorEnv):
         """Put the task's reset draws of sub-envs ``draws`` (id -> its reset info) into
         ``info``, in Gymnasium's vector form (masked to those sub-envs)."""
         rows = list(draws)
-        for key in next(iter(draws.values()), {}):
-            info[key] = np.zeros(self.num_envs)
+        for key, first in next(iter(draws.values()), {}).items():
+            info[key] = np.zeros((self.num_envs,) + np.shape(first))
             info[key][rows] = [draws[i][key] for i in rows]
             info[f"_{key}"] = np.isin(np.arange(self.num_envs), rows)
 
@@ -205,14 +208,22 @@ class DuckSwimVectorEnv(VectorEnv):
 
     def _reset_one(self, i: int) -> dict[str, float]:
         """Reset sub-env ``i`` (the vehicle's draws, then the task's); the task's info."""
-        batch = self.batch
+        batch, rng = self.batch, self._rngs[i]
         self.batch.reset(i, *noisy_start(self.config, batch.index, batch.rest_qpos(),
-                                         batch.model.nv, self._reset_noise_scale, self._rngs[i]))
-        return self.task.reset(i, self._rngs[i])
+                                         batch.model.nv, self._reset_noise_scale, rng))
+        water = episode_water(self.config, self.randomization, self.task, i, rng)
+        batch.stepper.parameters[i] = water.row()
+        task_info = self.task.reset(i, rng)
+        if self.version >= 1:
+            return {**water_info(water, self.config.rho), **task_info}
+        return task_info
 
     def _step_result(self, x_velocity: np.ndarray, actions: np.ndarray,
-                     electrical: np.ndarray | None) -> StepResult:
-        return StepResult(x_velocity, actions, electrical, self.batch.outputs, self.batch.index)
+                     electrical: np.ndarray | None,
+                     y_velocity: np.ndarray | None = None) -> StepResult:
+        return StepResult(x_velocity, actions, electrical, self.batch.outputs, self.batch.index,
+                          np.zeros_like(x_velocity) if y_velocity is None else y_velocity,
+                          self.dt)
 
     def step(
         self, actions: np.ndarray
@@ -241,12 +252,13 @@ class DuckSwimVectorEnv(VectorEnv):
             if self.version >= 1 else None
         if electrical is not None:
             electrical[resetting] = 0.0  # a sub-env reset in this call drew nothing
-        step = self._step_result(x_velocity, actions, electrical)
+        step = self._step_result(x_velocity, actions, electrical, velocity[:, 1])
         rewards, terms = self.task.rewards(step)
         if len(resetting):  # Gymnasium's next-step autoreset: the reset step pays nothing
             rewards = rewards.copy()
             rewards[resetting] = 0.0
             terms = {name: np.where(self._autoreset, 0.0, value) for name, value in terms.items()}
+        terms = {**terms, **self.task.info(step)}
         terminated = (diverged | self.task.terminated(step)) & ~self._autoreset
         truncated = episode_over(out.time, self.episode_seconds, self.config.timestep)
         truncated &= ~terminated
@@ -307,6 +319,7 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
         backend: str | None = None,
         energy_cost_weight: float = 0.0,
         task: Task | None = None,
+        randomize: bool | dict | Randomization | None = None,
         **kwargs: Any,
     ):
         config = as_config(config, DuckConfig)
@@ -318,4 +331,5 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
                          backend, **kwargs)
         self._use_task(v1_task(task, forward_reward_weight, ctrl_cost_weight,
                                energy_cost_weight))
+        self.randomization = Randomization.of(randomize)
         self._set_observation_space()

@@ -1,12 +1,12 @@
-"""What a DuckSwim env asks of the vehicle: the task, apart from the vehicle's physics.
+"""The task seam: what an env asks of the vehicle, apart from the vehicle's physics.
 
-A task (:class:`Task`) has per-vehicle state it draws at reset (a target, say), adds
-entries to the observation, and turns one control step of a batch of vehicles
-(:class:`StepResult`, read off the steppers' records) into rewards, their named terms and
-terminations, vectorized over the batch. The single env is the batch of one; both envs
-put every reward term into ``info`` as is, so a reward is always explained by its terms
-(as Gymnasium's Swimmer-v5 does with ``reward_forward`` and ``reward_ctrl``).
-:class:`SwimForward` is DuckSwim's; ``docs/extending.md`` shows how to add one.
+A task (:class:`Task`) has per-vehicle state it draws at reset (a target, say), may set
+the vehicle's water for the episode (a current), adds entries to the observation, and
+turns one control step of a batch of vehicles (:class:`StepResult`, read off the
+steppers' records) into rewards, their named terms, extra ``info`` and terminations,
+vectorized over the batch. The single env is the batch of one; both envs put every reward
+term into ``info`` as is, so a reward is always explained by its terms (as Gymnasium's
+Swimmer-v5 does with ``reward_forward`` and ``reward_ctrl``).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from gymnasium import spaces
 
 if TYPE_CHECKING:
     from duck_env.model import ModelIndex
+    from duck_env.parameters import SimParameters
     from duck_env.stepping import StepOutputs
 
 
@@ -35,6 +36,8 @@ class StepResult:
         outputs: the stepper's records after the step (row i: vehicle i), for tasks that
             need more of the state (hull pose ``xpos``/``xmat``, ``qpos``, ``qvel``, ...).
         index: where each quantity sits in the records' MuJoCo arrays.
+        y_velocity: (n,) the same along world y (m/s), where the env gives it (v1).
+        dt: the control step (s), where the env gives it (v1).
     """
 
     x_velocity: np.ndarray
@@ -42,6 +45,8 @@ class StepResult:
     electrical_power: np.ndarray | None = None
     outputs: StepOutputs | None = None
     index: ModelIndex | None = None
+    y_velocity: np.ndarray | None = None
+    dt: float | None = None
 
 
 class Task:
@@ -61,6 +66,13 @@ class Task:
         vehicle's own start-state draws); what it returns goes into the reset ``info``."""
         return {}
 
+    def draw_water(self, i: int, rng: np.random.Generator,
+                   water: SimParameters) -> SimParameters:
+        """The water of vehicle ``i`` for the coming episode (its parameter-channel row),
+        given ``water`` (the config's, or the env's randomized draw), drawing from ``rng``
+        if the task varies it; called before :meth:`reset`. Default: ``water`` as is."""
+        return water
+
     def observation(self, outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
         """Task entries (num_envs, observation_size) of the observation."""
         return np.zeros((len(outputs.time), 0))
@@ -70,8 +82,15 @@ class Task:
         return np.zeros(0), np.zeros(0)
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """``(reward (n,), terms)`` of one control step; each term is (n,)."""
+        """``(reward (n,), terms)`` of one control step; each term is (n,). The envs call
+        it once per step (and once at reset, for the terms' names), so a task may advance
+        per-step state here."""
         raise NotImplementedError
+
+    def info(self, step: StepResult) -> dict[str, np.ndarray]:
+        """Extra per-step ``info`` entries (each (n,) or (n, k)) besides the reward terms,
+        e.g. a heading error; default none."""
+        return {}
 
     def terminated(self, step: StepResult) -> np.ndarray:
         """(n,) bool: the task is over for these vehicles (e.g. a target reached)."""
@@ -87,7 +106,7 @@ def with_task_entries(space: spaces.Box, task: Task) -> spaces.Box:
                       dtype=space.dtype)
 
 
-def _finite(name: str, value: float, low: float = -math.inf) -> float:
+def check_finite(name: str, value: float, low: float = -math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     if not (math.isfinite(value) and value >= low):
@@ -96,39 +115,13 @@ def _finite(name: str, value: float, low: float = -math.inf) -> float:
     return float(value)
 
 
-@dataclass(frozen=True)
-class SwimForward(Task):
-    """Swim forward along world x, cheaply: DuckSwim's task.
+def hull_heading(outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
+    """Heading ψ (n,) (rad, in (−π, π]) of each hull: the angle of its forward axis
+    projected on the horizontal plane, from world x towards world y."""
+    rotation = outputs.xmat[:, index.hull_body]
+    return np.arctan2(rotation[:, 3], rotation[:, 0])
 
-    ``reward = forward_reward_weight × x_velocity − ctrl_cost_weight × Σ action²
-    − energy_cost_weight × Σ max(P, 0)``, P each servo's mean electrical power (W) in the
-    step (regenerated power is not recovered). Terms: ``reward_forward``, ``reward_ctrl``
-    (≤ 0) and, where the env reports electrical power, ``reward_energy`` (≤ 0).
 
-    Raises ``ValueError`` naming the weight that is not finite (or negative, for the
-    energy weight).
-    """
-
-    forward_reward_weight: float = 1.0
-    ctrl_cost_weight: float = 1e-3
-    energy_cost_weight: float = 0.0
-
-    def __post_init__(self) -> None:
-        _finite("forward_reward_weight", self.forward_reward_weight)
-        _finite("ctrl_cost_weight", self.ctrl_cost_weight)
-        _finite("energy_cost_weight", self.energy_cost_weight, low=0.0)
-
-    def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """``(reward (n,), terms)`` of one control step; each term is (n,)."""
-        # (ndarray methods rather than np.sum: a single env calls this every 20 ms)
-        forward = self.forward_reward_weight * np.asarray(step.x_velocity, dtype=np.float64)
-        actions = np.asarray(step.actions)
-        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
-        reward = forward - ctrl_cost
-        terms = {"reward_forward": forward, "reward_ctrl": -ctrl_cost}
-        if step.electrical_power is not None:
-            energy = self.energy_cost_weight * np.maximum(step.electrical_power, 0.0).sum(
-                axis=-1)
-            reward = reward - energy
-            terms["reward_energy"] = -energy
-        return reward, terms
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """``angle`` (rad) wrapped into [−π, π)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi

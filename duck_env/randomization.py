@@ -1,0 +1,117 @@
+"""Domain randomization: a new water, coefficients and servo supply for every episode.
+
+A :class:`Randomization` holds the ranges; at each reset the env draws one
+:class:`~duck_env.parameters.SimParameters` per vehicle from its own seeded RNG and puts
+it on the per-simulation parameter channel, so every vehicle of a native vector env gets
+its own draw and seeded runs stay reproducible. The draws are reported in the reset
+``info`` (``water_current``, ``water_density``, ``drag_scale``, ``added_mass_scale``,
+``supply_voltage``).
+
+The default ranges (``Randomization()``, or ``randomize=True``):
+
+* water density 995-1030 kg/m³: fresh water at 30 °C to sea water (the vehicle is
+  ballasted for ``DuckConfig.rho``, so it then floats up or sinks slowly, as a real one
+  does until it is trimmed);
+* current up to 0.05 m/s in any horizontal direction: a quarter of the paper's drive's
+  speed (0.19 m/s at t0 = 1 s) - a tank or a calm harbour;
+* drag and added-mass coefficients × 0.8-1.25: the spread of the published values for
+  cylinders and plates at Re 10⁴-10⁵ (``REFERENCES.md``);
+* supply voltage 85-100 % of the rating: a 2-cell LiPo from full (8.4 V, clipped to the
+  7.4-V rating the servo's figures are given at) down to 6.3 V under load.
+
+Uniform draws; a range ``(a, a)`` fixes the value. Fin mass is not randomized: the mass
+lives in the compiled model, which the vehicles of a batch share.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from duck_env.parameters import MAX_CURRENT, SimParameters
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Ranges ``(low, high)`` of the per-episode draws (units in each field's comment).
+
+    Raises ``ValueError`` naming the field whose range is not ``low <= high`` inside the
+    allowed bounds.
+    """
+
+    water_density: tuple[float, float] = (995.0, 1030.0)  # kg/m³
+    current_speed: tuple[float, float] = (0.0, 0.05)  # m/s, horizontal, uniform heading
+    drag_scale: tuple[float, float] = (0.8, 1.25)
+    added_mass_scale: tuple[float, float] = (0.8, 1.25)
+    supply_voltage: tuple[float, float] = (0.85, 1.0)  # fraction of the rated voltage
+
+    def __post_init__(self) -> None:
+        bounds = {"water_density": (500.0, 2000.0), "current_speed": (0.0, MAX_CURRENT),
+                  "drag_scale": (0.1, 10.0), "added_mass_scale": (0.1, 10.0),
+                  "supply_voltage": (0.1, 1.0)}
+        for f in fields(self):
+            value, (lo, hi) = getattr(self, f.name), bounds[f.name]
+            try:
+                low, high = (float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ValueError(f"randomize.{f.name} must be a (low, high) pair, got "
+                                 f"{value!r}") from None
+            if not (lo <= low <= high <= hi):
+                raise ValueError(f"randomize.{f.name}={value!r} must satisfy {lo} <= low <= "
+                                 f"high <= {hi}")
+            object.__setattr__(self, f.name, (low, high))
+
+    @classmethod
+    def of(cls, value: bool | dict | Randomization | None) -> Randomization | None:
+        """The randomization an env's ``randomize=`` argument asks for: ``None``/``False``
+        none, ``True`` the defaults, a dict of fields (from YAML) or a ``Randomization``."""
+        if value is None or value is False:
+            return None
+        if value is True:
+            return cls()
+        if isinstance(value, Randomization):
+            return value
+        if isinstance(value, dict):
+            unknown = sorted(set(value) - {f.name for f in fields(cls)})
+            if unknown:
+                raise ValueError(f"unknown randomize fields: {unknown}")
+            return cls(**value)
+        raise TypeError(f"randomize must be a bool, a dict or a Randomization, got "
+                        f"{type(value).__name__}")
+
+    def draw(self, rng: np.random.Generator, nominal_density: float,
+             base: SimParameters) -> SimParameters:
+        """One vehicle's parameters, from ``rng`` (fixed order: density, current speed and
+        heading, drag, added mass, voltage); ``base`` gives the still current's vertical
+        part, ``nominal_density`` (kg/m³) is ``DuckConfig.rho``."""
+        density = rng.uniform(*self.water_density)
+        speed = rng.uniform(*self.current_speed)
+        heading = rng.uniform(-math.pi, math.pi)
+        current = (base.current[0] + speed * math.cos(heading),
+                   base.current[1] + speed * math.sin(heading), base.current[2])
+        return SimParameters(current=current, density_ratio=density / nominal_density,
+                             drag_scale=rng.uniform(*self.drag_scale),
+                             added_mass_scale=rng.uniform(*self.added_mass_scale),
+                             supply_voltage=rng.uniform(*self.supply_voltage))
+
+
+def water_info(parameters: SimParameters, nominal_density: float) -> dict[str, object]:
+    """The reset ``info`` entries of a vehicle's water and supply."""
+    return {"water_current": np.array(parameters.current),
+            "water_density": parameters.density_ratio * nominal_density,
+            "drag_scale": parameters.drag_scale,
+            "added_mass_scale": parameters.added_mass_scale,
+            "supply_voltage": parameters.supply_voltage}
+
+
+def episode_water(config, randomization: Randomization | None, task, i: int,
+                  rng: np.random.Generator) -> SimParameters:
+    """Vehicle ``i``'s parameter-channel row for its next episode: the config's water
+    (``DuckConfig.current``), then the randomization's draw (if any), then the task's
+    (:meth:`duck_env.tasks.Task.draw_water`), all from ``rng``, in that order."""
+    water = SimParameters(current=config.current)
+    if randomization is not None:
+        water = randomization.draw(rng, config.rho, water)
+    return task.draw_water(i, rng, water)

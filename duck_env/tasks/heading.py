@@ -1,0 +1,74 @@
+"""DuckHeading's task: turn to a commanded heading and hold it while swimming."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from duck_env.tasks.base import StepResult, Task, check_finite, hull_heading, wrap_angle
+
+
+@dataclass(frozen=True)
+class HoldHeading(Task):
+    """Reach and hold a heading ψ_c drawn per episode, uniform in ±``heading_range`` rad
+    (ψ is the hull's forward axis in the horizontal plane, from world x towards y).
+
+    ``reward = heading_weight × (cos e − 1) + forward_reward_weight × v·(cos ψ_c, sin ψ_c)
+    − ctrl_cost_weight × Σ action²``, e = ψ_c − ψ wrapped to [−π, π), v the hull's
+    horizontal velocity over the step (m/s): holding the heading costs nothing, facing
+    away costs 2 × heading_weight per step, and swimming along ψ_c pays. Terms:
+    ``reward_heading`` (≤ 0), ``reward_forward``, ``reward_ctrl`` (≤ 0). The observation
+    gains (sin e, cos e); ``info`` has ``heading_error`` (rad) and, at reset,
+    ``target_heading`` (rad).
+    """
+
+    heading_weight: float = 0.5
+    forward_reward_weight: float = 1.0
+    ctrl_cost_weight: float = 1e-3
+    heading_range: float = math.pi
+
+    observation_size = 2
+
+    def __post_init__(self) -> None:
+        check_finite("heading_weight", self.heading_weight, low=0.0)
+        check_finite("forward_reward_weight", self.forward_reward_weight)
+        check_finite("ctrl_cost_weight", self.ctrl_cost_weight, low=0.0)
+        if not (0.0 <= check_finite("heading_range", self.heading_range) <= math.pi):
+            raise ValueError(f"heading_range={self.heading_range!r} must be in [0, π] rad")
+
+    def bind(self, num_envs: int) -> None:
+        super().bind(num_envs)
+        object.__setattr__(self, "target", np.zeros(num_envs))
+
+    def reset(self, i: int, rng: np.random.Generator) -> dict[str, float]:
+        self.target[i] = rng.uniform(-self.heading_range, self.heading_range)
+        return {"target_heading": float(self.target[i])}
+
+    def heading_error(self, outputs, index) -> np.ndarray:
+        """e = ψ_c − ψ (n,) wrapped to [−π, π) (rad)."""
+        return wrap_angle(self.target - hull_heading(outputs, index))
+
+    def observation(self, outputs, index) -> np.ndarray:
+        error = self.heading_error(outputs, index)
+        return np.stack([np.sin(error), np.cos(error)], axis=-1)
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return -np.ones(2), np.ones(2)
+
+    def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        error = self.heading_error(step.outputs, step.index)
+        heading = self.heading_weight * (np.cos(error) - 1.0)
+        y_velocity = np.zeros_like(step.x_velocity) if step.y_velocity is None \
+            else step.y_velocity
+        along = step.x_velocity * np.cos(self.target) + y_velocity * np.sin(self.target)
+        forward = self.forward_reward_weight * along
+        actions = np.asarray(step.actions)
+        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
+        reward = heading + forward - ctrl_cost
+        return reward, {"reward_heading": heading, "reward_forward": forward,
+                        "reward_ctrl": -ctrl_cost}
+
+    def info(self, step: StepResult) -> dict[str, np.ndarray]:
+        return {"heading_error": self.heading_error(step.outputs, step.index)}

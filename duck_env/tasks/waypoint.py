@@ -1,0 +1,108 @@
+"""DuckWaypoint's task: reach a point in the horizontal plane, in a current."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from duck_env.parameters import SimParameters
+from duck_env.tasks.base import StepResult, Task, check_finite
+
+MAX_TARGET_DISTANCE = 50.0  # m: bound of the observed target offset
+
+
+@dataclass(frozen=True)
+class ReachWaypoint(Task):
+    """Reach a target drawn per episode ``distance_range`` m from the start (any bearing),
+    in a current drawn per episode (speed uniform in ``current_speed`` m/s, any horizontal
+    direction, added to the config's or the randomized one); the episode terminates on
+    arrival within ``arrival_radius`` m of the hull's origin.
+
+    ``reward = progress_weight × (d_before − d_after) / dt + arrival_bonus × [arrived]
+    − ctrl_cost_weight × Σ action²`` with d the horizontal distance to the target (m).
+    Terms: ``reward_progress``, ``reward_arrival``, ``reward_ctrl`` (≤ 0). The observation
+    gains the target's offset in the hull frame (forward, left; m, each within ±50);
+    ``info`` has ``distance_to_target`` (m) and, at reset, ``target_x``, ``target_y`` (m,
+    world) and the current.
+
+    The default current, up to 0.05 m/s, is a quarter of the speed of the paper's drive at
+    t0 = 1 s (5.75 m in 30 s, ``docs/paper.md``).
+    """
+
+    distance_range: tuple[float, float] = (1.0, 3.0)
+    current_speed: tuple[float, float] = (0.0, 0.05)
+    arrival_radius: float = 0.2
+    progress_weight: float = 1.0
+    arrival_bonus: float = 10.0
+    ctrl_cost_weight: float = 1e-3
+
+    observation_size = 2
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("distance_range", 0.0, MAX_TARGET_DISTANCE / 2),
+                                ("current_speed", 0.0, 1.0)):
+            value = tuple(check_finite(f"{name}[{k}]", v) for k, v in
+                          enumerate(getattr(self, name)))
+            if len(value) != 2 or not (low <= value[0] <= value[1] <= high):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be (low, high) with "
+                                 f"{low} <= low <= high <= {high}")
+            object.__setattr__(self, name, value)
+        check_finite("arrival_radius", self.arrival_radius, low=0.0)
+        check_finite("progress_weight", self.progress_weight)
+        check_finite("arrival_bonus", self.arrival_bonus)
+        check_finite("ctrl_cost_weight", self.ctrl_cost_weight, low=0.0)
+
+    def bind(self, num_envs: int) -> None:
+        super().bind(num_envs)
+        object.__setattr__(self, "target", np.zeros((num_envs, 2)))
+        object.__setattr__(self, "distance", np.zeros(num_envs))
+
+    def draw_water(self, i: int, rng: np.random.Generator,
+                   water: SimParameters) -> SimParameters:
+        speed, heading = rng.uniform(*self.current_speed), rng.uniform(-math.pi, math.pi)
+        current = (water.current[0] + speed * math.cos(heading),
+                   water.current[1] + speed * math.sin(heading), water.current[2])
+        return dataclasses.replace(water, current=current)
+
+    def reset(self, i: int, rng: np.random.Generator) -> dict[str, float]:
+        distance = rng.uniform(*self.distance_range)
+        bearing = rng.uniform(-math.pi, math.pi)
+        self.target[i] = distance * math.cos(bearing), distance * math.sin(bearing)
+        self.distance[i] = distance  # the hull starts at the origin
+        return {"target_x": float(self.target[i, 0]), "target_y": float(self.target[i, 1])}
+
+    def _offset(self, outputs, index) -> np.ndarray:
+        """Target minus hull origin (n, 2), world axes (m)."""
+        return self.target - outputs.xpos[:, index.hull_body, :2]
+
+    def observation(self, outputs, index) -> np.ndarray:
+        offset = self._offset(outputs, index)
+        rotation = outputs.xmat[:, index.hull_body]  # columns: hull axes in world
+        forward = rotation[:, 0] * offset[:, 0] + rotation[:, 3] * offset[:, 1]
+        left = rotation[:, 1] * offset[:, 0] + rotation[:, 4] * offset[:, 1]
+        observed = np.stack([forward, left], axis=-1)
+        return np.clip(observed, -MAX_TARGET_DISTANCE, MAX_TARGET_DISTANCE)
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(2, -MAX_TARGET_DISTANCE), np.full(2, MAX_TARGET_DISTANCE)
+
+    def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        distance = np.hypot(*self._offset(step.outputs, step.index).T)
+        dt = 1.0 if step.dt is None else step.dt
+        progress = self.progress_weight * (self.distance - distance) / dt
+        self.distance[:] = distance
+        arrival = self.arrival_bonus * (distance < self.arrival_radius)
+        actions = np.asarray(step.actions)
+        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
+        reward = progress + arrival - ctrl_cost
+        return reward, {"reward_progress": progress, "reward_arrival": arrival,
+                        "reward_ctrl": -ctrl_cost}
+
+    def info(self, step: StepResult) -> dict[str, np.ndarray]:
+        return {"distance_to_target": self.distance.copy()}
+
+    def terminated(self, step: StepResult) -> np.ndarray:
+        return self.distance < self.arrival_radius
