@@ -141,3 +141,33 @@ def plot_distance_vs_cost(results: dict, path: str | os.PathLike) -> Path:
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def plot_paths(paths: dict[str, list[np.ndarray]], env, path: str | os.PathLike,
+               title: str) -> Path:
+    """The hull's horizontal path (m) of the first seeded episodes, one panel per policy,
+    with each seed's waypoint (circle) or commanded heading (dashed, from the start)."""
+    fig, axes = plt.subplots(1, len(paths), figsize=(4.5 * len(paths), 4.5), squeeze=False)
+    for ax, (name, runs) in zip(axes[0], paths.items(), strict=True):
+        for seed, run in enumerate(runs):
+            _, info = env.reset(seed=seed)
+            (line,) = ax.plot(run[:, 0], run[:, 1], lw=1.2)
+            if "target_x" in info:
+                ax.plot(info["target_x"], info["target_y"], "o", color=line.get_color(), ms=8,
+                        mfc="none")
+            if "target_heading" in info:
+                psi = info["target_heading"]
+                ax.plot([0, np.cos(psi)], [0, np.sin(psi)], "--", color=line.get_color(), lw=1)
+        ax.plot(0, 0, "k+", ms=10)
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

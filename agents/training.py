@@ -473,12 +473,24 @@ def warm_start(model: Any, venv: Any, folder: Path) -> None:
 
 
 def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
-    """Compare ``best/`` with the paper's drive at t0 = 1 s; write ``eval/`` and the
-    learning curve. Uses the training env (its ``env_kwargs``), reset noise as trained."""
+    """Compare ``best/`` with the paper's drive at t0 = 1 s (on a heading or waypoint task:
+    with the steering baseline, :func:`agents.task_evaluation.compare`); write ``eval/``
+    and the learning curve. Uses the training env (its ``env_kwargs``), reset noise as trained."""
     from agents.evaluate_cli import evaluate_and_report
     from agents.plots import plot_learning_curve
 
     run_dir = Path(run_dir)
+    if config["env_id"] in (duck_env.HEADING_ENV_ID, duck_env.WAYPOINT_ENV_ID):
+        from agents.task_evaluation import compare
+
+        results = compare(config["env_id"], [str(run_dir / "best")],
+                          episodes=config["eval"]["final_episodes"], out=run_dir / "eval",
+                          names=[f"{config['algo'].upper()} (best)"],
+                          env_kwargs=build_env_kwargs(config["env_kwargs"]))
+        plot_learning_curve(read_eval_log(run_dir / EVAL_LOG), run_dir / "learning_curve.png",
+                            title=f"{config['algo'].upper()} on "
+                                  f"{config['env_id'].split('/')[-1]}, seed {config['seed']}")
+        return results
     specs = [f"model:{run_dir / 'best'}", "baseline:period=1.0,amplitude=60"]
     results = evaluate_and_report(
         specs, episodes=config["eval"]["final_episodes"], seed=0, out=run_dir / "eval",
