@@ -196,8 +196,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--model", action="append", default=[], metavar="PATH",
                         help="a trained policy folder or zip (agents.load_policy); repeatable; "
                              "compared with the baseline at --periods unless --policy is given. "
-                             "Model files are pickles: loading one runs its code, so load only "
-                             "models you trust")
+                             "A folder in the safe format (policy.pt, policy.json) loads "
+                             "without unpickling; a bare SB3 .zip/.pkl is a pickle, and "
+                             "loading one runs its code: load only models you trust")
     parser.add_argument("--episodes", type=int, default=1, help="seeded episodes per policy")
     parser.add_argument("--out", type=Path, default=None,
                         help="write results.md, results.json and plots into this folder")

@@ -12,6 +12,7 @@ import numpy as np
 import yaml
 
 from agents.env_access import batch_and_clock, env_attribute
+from agents.safe_policy import ARCHITECTURE_FILE, WEIGHTS_FILE, has_safe_files, load_safe
 from agents.wrappers import clock_features
 
 MODEL_FILE = "model.zip"
@@ -83,6 +84,21 @@ def _locate(path: Path) -> tuple[Path, Path | None, Path | None]:
     return model, vecnorm, config if config.exists() else None
 
 
+_PACKAGE = Path(__file__).resolve().parent
+_warned: set[Path] = set()
+
+
+def _warn_pickle(model_path: Path) -> None:
+    """Warn once per file that a model outside this package is being unpickled."""
+    resolved = model_path.resolve()
+    if resolved.is_relative_to(_PACKAGE) or resolved in _warned:
+        return
+    _warned.add(resolved)
+    warnings.warn(f"loading {model_path} unpickles it, which runs any code it holds: load only "
+                  "models you trust (folders in the safe format load without unpickling: "
+                  "agents.safe_policy)", UserWarning, stacklevel=3)
+
+
 def _warn_if_other_env(path: Any, config: dict, env: Any) -> None:
     """Warn when ``env`` is not the registered env the model was trained on (configs
     without ``env_id`` predate v1 and name DuckSwim-v0)."""
@@ -95,14 +111,18 @@ def _warn_if_other_env(path: Any, config: dict, env: Any) -> None:
                       "figures will not be the reported ones", UserWarning, stacklevel=3)
 
 
-def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu") -> TrainedPolicy:
+def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
+                safe: bool | None = None) -> TrainedPolicy:
     """Load a trained model with its VecNormalize statistics.
 
-    **Security: loading runs code.** SB3's ``model.zip`` and the VecNormalize ``.pkl`` are
-    Python pickles, and unpickling executes whatever the file's author put in it; a
-    planted model runs with your rights and can leave the evaluation looking normal.
-    Load only models from people you trust (the ones in ``agents/pretrained`` came with
-    this repository).
+    **Security.** SB3's ``model.zip`` and the VecNormalize ``.pkl`` are Python pickles,
+    and unpickling executes whatever the file's author put in it; a planted model runs
+    with your rights and can leave the evaluation looking normal. A folder that also holds
+    the safe format (``policy.pt``, ``policy.json``, ``normalization.npz``:
+    :mod:`agents.safe_policy`, written by ``duck-train`` and shipped with the committed
+    gaits) is loaded from those files without unpickling anything; that is the default.
+    Loading pickles warns once per file outside this package: load only models from people
+    you trust.
 
     Args:
         path: a policy folder (``model.zip``, ``vecnormalize.pkl``, ``config.yaml``, as
@@ -114,13 +134,28 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu") -
             control step for the clock and is checked against the model's observation
             size. ``None``: the config's frame_skip × 5 ms.
         device: torch device.
+        safe: ``None`` (default): the safe files where the folder has them, else the
+            pickles; ``True``: the safe files or ``FileNotFoundError``; ``False``: the
+            pickles (the SB3 model itself, e.g. to keep training it).
 
     Returns:
         a :class:`TrainedPolicy` with ``predict(obs, state, episode_start, deterministic)``.
     """
+    folder = Path(path) if Path(path).is_dir() else Path(path).parent
+    if safe is None:
+        safe = has_safe_files(folder) and Path(path).is_dir()
+    if safe:
+        if not has_safe_files(folder):
+            raise FileNotFoundError(f"{folder}: no {WEIGHTS_FILE} + {ARCHITECTURE_FILE} (the "
+                                    "safe format, agents.safe_policy)")
+        config_path = folder / CONFIG_FILE
+        config = yaml.safe_load(config_path.read_text()) if config_path.exists() else {}
+        model, vecnormalize = load_safe(folder, device)
+        return _policy(model, vecnormalize, config, env, folder / WEIGHTS_FILE, path)
     from stable_baselines3 import PPO, SAC
 
     model_path, vecnorm_path, config_path = _locate(Path(path))
+    _warn_pickle(model_path)
     config = yaml.safe_load(config_path.read_text()) if config_path else {}
     algo = str(config.get("algo", "")).lower()
     classes = {"ppo": PPO, "sac": SAC}
@@ -139,6 +174,12 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu") -
         with open(vecnorm_path, "rb") as handle:
             vecnormalize = pickle.load(handle)
         vecnormalize.training = False
+    return _policy(model, vecnormalize, config, env, model_path, path)
+
+
+def _policy(model: Any, vecnormalize: Any, config: dict, env: Any, model_path: Path,
+            path: Any) -> TrainedPolicy:
+    """The :class:`TrainedPolicy`, its observation size checked against ``env``."""
     clock_period = config.get("clock_period")
     n_model = model.observation_space.shape[0]
     if env is not None:

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.safe_policy import save_safe
+
 CONFIG_FILE = "config.yaml"
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
@@ -80,13 +82,16 @@ def _complete(row: dict[str, str | None]) -> bool:
 
 
 def save_policy_dir(model: Any, folder: Path, config: dict[str, Any]) -> None:
-    """``model.zip`` + ``vecnormalize.pkl`` + ``config.yaml``: what ``load_policy`` reads."""
+    """``model.zip`` + ``vecnormalize.pkl`` + ``config.yaml``, and the same policy in the
+    safe format (``policy.pt``, ``policy.json``, ``normalization.npz``, which
+    ``load_policy`` reads by default without unpickling)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     model.save(folder / MODEL_FILE)
     vecnorm = model.get_vec_normalize_env()
     if vecnorm is not None:
         vecnorm.save(str(folder / VECNORM_FILE))
+    save_safe(model, vecnorm, folder)
     write_config({**config, "num_timesteps": int(model.num_timesteps)}, folder / CONFIG_FILE)
 
 

@@ -61,6 +61,7 @@ from agents.run_files import (
     save_policy_dir,
     write_config,
 )
+from agents.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, WEIGHTS_FILE
 from agents.settings import build_env_kwargs, parse_assignment, set_path
 
 COMMON_DEFAULTS: dict[str, Any] = {
@@ -510,7 +511,8 @@ def export_policy(run_dir: Path, dest: Path) -> None:
     and timing of a run into ``dest`` (e.g. ``agents/pretrained/ppo_duckswim_v1``)."""
     run_dir, dest = Path(run_dir), Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    for name in (MODEL_FILE, VECNORM_FILE, CONFIG_FILE):
+    for name in (MODEL_FILE, VECNORM_FILE, CONFIG_FILE, WEIGHTS_FILE, ARCHITECTURE_FILE,
+                 NORMALIZATION_FILE):
         if (run_dir / "best" / name).exists():
             shutil.copy2(run_dir / "best" / name, dest / name)
     for name in (EVAL_LOG, "timing.json", "learning_curve.png"):

@@ -51,6 +51,8 @@ def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
     for folder in ("best", "final", "export"):
         base = tmp_path / "export" if folder == "export" else run_dir / folder
         assert (base / "model.zip").exists() and (base / "vecnormalize.pkl").exists()
+        assert (base / "policy.pt").exists() and (base / "policy.json").exists()
+        assert (base / "normalization.npz").exists()
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert saved["algo"] == algo and saved["env_kwargs"]["episode_seconds"] == 2.0
     assert len(read_eval_log(run_dir / "eval_log.csv")["timesteps"]) >= 2
