@@ -186,12 +186,12 @@ class DuckSim:
         return completed, power_sum / max(completed, 1), bool(out.diverged[0])
 
     def _divergence(self) -> SimulationDiverged:
+        # the stepper froze the simulation in the state the failing substep started from
         data = self.data
-        finite = np.isfinite(data.qvel)
-        fastest = np.abs(data.qvel[finite]).max(initial=0.0)
         return SimulationDiverged(
-            f"simulation diverged at t = {data.time:.4f} s ({np.count_nonzero(~finite)} "
-            f"non-finite velocities; largest finite |qvel| = {fastest:.3g})"
+            f"simulation diverged in the substep from t = {data.time:.4f} s: it left the "
+            f"state non-finite or a speed >= {DIVERGENCE_SPEED:g} (largest |qvel| before it: "
+            f"{np.abs(data.qvel).max(initial=0.0):.3g}); reset to continue"
         )
 
     def state_is_sane(self) -> bool:

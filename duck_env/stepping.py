@@ -91,7 +91,11 @@ def stop_torques(model: mujoco.MjModel, index: ModelIndex, data: mujoco.MjData,
 
 @dataclass
 class StepOutputs:
-    """Per-simulation records of the last call, one row per simulation (units SI)."""
+    """Per-simulation records of the last call, one row per simulation (units SI).
+
+    A simulation that diverges is frozen in the state its failing substep started from
+    (``diverged`` set): its records stay finite, and it is not stepped until reset.
+    """
 
     jacobian: np.ndarray  # (N, B, nv, 6) body Jacobians of the last substep
     drag: np.ndarray  # (N, B, 6) drag wrenches (body axes, about the body origin)
@@ -280,6 +284,8 @@ class NumpyStepper(Stepper):
         active = [i for i in ids if not out.diverged[i]]
         state = None
         for _ in range(nsub):
+            sane = {i: (datas_all[i].qpos.copy(), datas_all[i].qvel.copy(), datas_all[i].time)
+                    for i in active}
             for i in active:
                 self._limit_travel(i, commands[i])
             active = [i for i in active if self._guarded(i, mujoco.mj_step1)]
@@ -300,6 +306,7 @@ class NumpyStepper(Stepper):
                 out.diverged[i] = DIVERGED
                 if state is not None:
                     self._store(state, [k], [i])  # the state of its last substep
+                self._freeze(i, *sane[i])
             if len(survivors) < len(active):
                 state = None if state is None else _rows(state, survivors)
                 active = [active[k] for k in survivors]
@@ -315,6 +322,15 @@ class NumpyStepper(Stepper):
             if out.diverged[i] != MUJOCO_ERROR:
                 moved = out.completed[i] > 0 and not out.diverged[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
+
+    def _freeze(self, i: int, qpos: np.ndarray, qvel: np.ndarray, time: float) -> None:
+        """As the kernel: put diverged simulation ``i`` back in the state its failing
+        substep started from (``mj_forward`` without water loads), so its records stay
+        finite."""
+        data = self.datas[i]
+        data.qpos[:], data.qvel[:], data.time = qpos, qvel, time
+        data.qfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.model, data)
 
     def _limit_travel(self, i: int, command: np.ndarray) -> None:
         """Put the drive's command for simulation ``i``'s coming substep into its ctrl."""

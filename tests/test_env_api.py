@@ -451,3 +451,25 @@ def test_mujoco_env_conveniences():
     assert info_a["y_velocity"] != 0.0
     with pytest.raises(ValueError, match="set_state"):
         placed.set_state(state[:nq - 1], state[nq:])
+
+
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v1", "duck_env/DuckHeading-v1"])
+def test_a_step_that_diverges_reports_finite_info_of_the_state_it_left(env_id, backend):
+    """Divergence contract: a sane state (400 m/s heave, below the 1e3 limit) that the
+    next substep blows up ends the episode with diverged=True, a finite reward and an info
+    whose every entry is finite: the simulation is frozen in the state its failing substep
+    started from (the angles reported are those of the returned observation)."""
+    env = gym.make(env_id, backend=backend)
+    env.reset(seed=0)
+    u = env.unwrapped
+    qvel = u.init_qvel
+    qvel[2] = 400.0
+    u.set_state(u.init_qpos, qvel)
+    obs, reward, terminated, truncated, info = u.step(np.zeros(2))
+    assert terminated and info["diverged"] and not truncated
+    assert np.isfinite(reward)
+    assert all(np.isfinite(value).all() for value in info.values()), \
+        [key for key, value in info.items() if not np.isfinite(value).all()]
+    assert np.array_equal(info["fin_angle"], obs[14:16])
+    assert np.array_equal(info["shaft_angle"], obs[10:12])

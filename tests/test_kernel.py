@@ -287,7 +287,8 @@ def test_divergence_flagged_at_same_substep_and_then_frozen():
     completed-substep counts and clock, and record the same hydrodynamic state of the
     diverging substep; the healthy one completes all 8. A diverged simulation is then not
     stepped at all (MjData and records unchanged, 0 substeps, 0 power, no fin force)
-    while the healthy one keeps going."""
+    while the healthy one keeps going; it is frozen in the state its failing substep
+    started from, so its records stay finite."""
     injected = [(None, 0.0), (6, 1e6), (2, 200.0), (2, 250.0), (2, 350.0), (5, 200.0)]
     n, nsub = len(injected), 8
     # the injected speeds were sized for v0's 5-ms step
@@ -332,8 +333,11 @@ def test_divergence_flagged_at_same_substep_and_then_frozen():
             qpos, qvel, time = frozen[i]
             data = batch.datas[i]
             assert data.time == time and out.time[i] == time, (name, i)
-            assert np.array_equal(data.qpos, qpos, equal_nan=True), (name, i)
-            assert np.array_equal(data.qvel, qvel, equal_nan=True), (name, i)
+            assert np.array_equal(data.qpos, qpos), (name, i)
+            assert np.array_equal(data.qvel, qvel), (name, i)
+            # frozen in the last state a substep started from: finite records
+            assert np.isfinite(out.qpos[i]).all() and np.isfinite(out.xmat[i]).all()
+            assert np.isfinite(out.stop[i]).all() and np.isfinite(out.actuator_force[i]).all()
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -347,11 +351,14 @@ def test_duck_sim_step_raises_on_divergence(backend):
     qvel[6] = 1e6
     sim.reset(None, qvel)
     h = sim.config.timestep
-    with pytest.raises(SimulationDiverged, match=f"diverged at t = {h:.4f} s"):
+    with pytest.raises(SimulationDiverged, match=r"diverged in the substep from t = 0.0000 s"):
         sim.step()
-    with pytest.raises(SimulationDiverged, match=f"diverged at t = {h:.4f} s"):
+    with pytest.raises(SimulationDiverged, match=r"diverged in the substep from t = 0.0000 s"):
         sim.step()
-    assert sim.data.time == pytest.approx(h) and sim.last_hydro is None
+    # frozen in the state the failing substep started from, clock included
+    assert sim.data.time == 0.0 and sim.last_hydro is None
+    assert sim.data.qvel[6] == 1e6 and np.isfinite(sim.data.qpos).all()
+    assert h > 0
     assert sim.advance(4)[0] == 0
     sim.reset()
     sim.step()

@@ -527,7 +527,11 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   error_jump = &jump;
   error_text = out->error + (size_t)i * ERROR_SIZE;
   if (!out->diverged[i]) {
+    double sane_qpos[m->nq], sane_qvel[m->nv], sane_time;
     for (int step = 0; step < nsub; step++) {
+      memcpy(sane_qpos, d->qpos, m->nq * sizeof(double));
+      memcpy(sane_qvel, d->qvel, m->nv * sizeof(double));
+      sane_time = d->time;
       limit_travel(t, d, command, prm);
       mj_step1(m, d);
       if (hydrodynamics) {
@@ -539,6 +543,13 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       mj_step2(m, d);
       if (!state_is_sane(m, d, t->max_speed)) {
         out->diverged[i] = DIVERGED;
+        /* freeze the simulation in the state the failing substep started from, so its
+           records (observation, info) stay finite; mj_forward without water loads */
+        memcpy(d->qpos, sane_qpos, m->nq * sizeof(double));
+        memcpy(d->qvel, sane_qvel, m->nv * sizeof(double));
+        d->time = sane_time;
+        memset(d->qfrc_applied, 0, m->nv * sizeof(double));
+        mj_forward(m, d);
         break;
       }
       out->completed[i]++;

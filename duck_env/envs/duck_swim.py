@@ -363,11 +363,14 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.data.ctrl[:] = action
         _, mean_shaft_power, diverged = self.sim.advance(self.frame_skip,
                                                          self.substep_callbacks)
+        obs = self._get_obs()
         if diverged:
-            obs = self._last_obs.copy()
+            # the stepper froze the vehicle in the state its failing substep started from;
+            # one already outside the observation bounds (set by hand) gives the last one
+            if not (np.abs(obs) <= self.observation_space.high).all():
+                obs = self._last_obs.copy()
             velocity = np.zeros((1, 2))
         else:
-            obs = self._get_obs()
             velocity = ((out.xpos[0, hull, :2] - xy_before) / self.dt)[None]
         x_velocity = velocity[:, 0]
         self._last_obs = obs

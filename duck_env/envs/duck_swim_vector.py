@@ -243,7 +243,10 @@ class DuckSwimVectorEnv(VectorEnv):
         power = mean_power(out)
         obs = self._observe()
         diverged = out.diverged.astype(bool)
-        obs[diverged] = self._last_obs[diverged]
+        # diverged vehicles are frozen in the state their failing substep started from;
+        # one already outside the observation bounds (set by hand) keeps its last one
+        broken = diverged & ~(np.abs(obs) <= self.single_observation_space.high).all(axis=1)
+        obs[broken] = self._last_obs[broken]
         velocity = np.zeros((self.num_envs, 2))
         moved = (out.xpos[running, ix.hull_body, :2] - xy_before[running]) / self.dt
         velocity[running] = np.where(diverged[running, None], 0.0, moved)
