@@ -85,12 +85,34 @@ def _coerce_fields(owner: str, cfg: object) -> None:
             raise ValueError(f"{label} must be a {kind}, got {type(value).__name__}")
 
 
+# Bound of every positive quantity in its SI unit: far beyond any vehicle this models, and
+# small enough that no derived quantity (volumes, inertias) overflows.
+MAX_MAGNITUDE = 1e6
+
+
+# Smallest part a vehicle of this kind is built from: 1 mm, 0.1 g (MuJoCo refuses bodies
+# whose inertia underflows, and such parts are not a vehicle).
+MIN_SIZE, MIN_MASS = 1e-3, 1e-4
+
+
+def _check_parts(owner: str, cfg: object, sizes: tuple[str, ...], masses: tuple[str, ...]):
+    """Dimensions ``sizes`` (m) at least :data:`MIN_SIZE`, ``masses`` (kg) at least
+    :data:`MIN_MASS` (``None`` skipped)."""
+    for names, low, unit in ((sizes, MIN_SIZE, "m"), (masses, MIN_MASS, "kg")):
+        for name in names:
+            value = getattr(cfg, name)
+            if value is not None and value < low:
+                raise ValueError(f"{owner}.{name}={value!r} {unit} is below the smallest "
+                                 f"part this models ({low} {unit})")
+
+
 def _check_positive(owner: str, cfg: object, skip: tuple[str, ...] = ()) -> None:
-    """Every float field of ``cfg`` except ``skip`` must be finite and > 0."""
+    """Every float field of ``cfg`` except ``skip`` must be finite, > 0 and at most
+    :data:`MAX_MAGNITUDE`."""
     for f in fields(cfg):  # type: ignore[arg-type]
         value = getattr(cfg, f.name)
         if f.name not in skip and isinstance(value, (int, float)) and value is not None:
-            _check_range(owner, f.name, value, 0.0, low_open=True)
+            _check_range(owner, f.name, value, 0.0, MAX_MAGNITUDE, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -123,8 +145,14 @@ class HullConfig:
         _coerce_fields("hull", self)
         _check_positive("hull", self, skip=("buoyancy_offset",))
         if self.mass is not None:
-            _check_range("hull", "mass", self.mass, 0.0, low_open=True)
-        _check_range("hull", "buoyancy_offset", self.buoyancy_offset, 0.0, self.diameter / 2)
+            _check_range("hull", "mass", self.mass, 0.0, MAX_MAGNITUDE, low_open=True)
+        _check_parts("hull", self, ("length", "diameter"), ("mass",))
+        if not self.diameter < self.length:  # the hull is a capsule along its axis
+            raise ValueError(f"hull.diameter={self.diameter!r} must be smaller than "
+                             f"hull.length={self.length!r}")
+        if not 0.0 <= self.buoyancy_offset <= self.diameter / 2:
+            raise ValueError(f"hull.buoyancy_offset={self.buoyancy_offset!r} is outside the "
+                             f"allowed range [0, hull.diameter / 2 = {self.diameter / 2}]")
 
     @property
     def volume(self) -> float:
@@ -264,6 +292,8 @@ class MechanismConfig:
         for name in ("fin_pair_added_mass_open", "fin_pair_added_mass_folded",
                      "fin_pair_force_folded"):
             _check_range("mechanism", name, getattr(self, name), 0.0, 4.0, low_open=True)
+        _check_parts("mechanism", self, ("shaft_length", "shaft_diameter", "fin_chord",
+                                         "fin_span", "fin_thickness"), ("shaft_mass",))
         _check_range("mechanism", "mount_x", self.mount_x, -1.0, 1.0)
         _check_range("mechanism", "shaft_range", self.shaft_range, 0.0, math.pi, low_open=True)
         _check_range(
@@ -276,13 +306,10 @@ class MechanismConfig:
                      low_open=True)
         _check_range("mechanism", "travel_limit_gain", self.travel_limit_gain, 0.0, 100.0,
                      low_open=True)
-        _check_range(
-            "mechanism",
-            "fin_root",
-            self.fin_root,
-            0.0,
-            self.shaft_length - self.fin_span,
-        )
+        reach = self.shaft_length - self.fin_span
+        if not 0.0 <= self.fin_root <= reach:
+            raise ValueError(f"mechanism.fin_root={self.fin_root!r} is outside the allowed range "
+                             f"[0, mechanism.shaft_length - mechanism.fin_span = {reach:.6g}]")
 
     @property
     def lift_slope(self) -> float:
@@ -331,9 +358,9 @@ class StopConfig:
         _coerce_fields("stops", self)
         _check_positive("stops", self)
         _check_range("stops", "open_angle", self.open_angle, 0.0, math.pi / 2, low_open=True)
-        _check_range(
-            "stops", "buffer_angle", self.buffer_angle, 0.0, self.open_angle, high_open=True
-        )
+        if not 0.0 <= self.buffer_angle < self.open_angle:
+            raise ValueError(f"stops.buffer_angle={self.buffer_angle!r} is outside the allowed "
+                             f"range [0, stops.open_angle = {self.open_angle!r})")
 
 
 @dataclass(frozen=True)
@@ -365,10 +392,10 @@ class DuckConfig:
 
     def __post_init__(self) -> None:
         _coerce_fields("", self)
-        _check_range("", "rho", self.rho, 0.0, low_open=True)
-        _check_range("", "fin_mass", self.fin_mass, 0.0, low_open=True)
-        _check_range("", "gravity", self.gravity, 0.0)
-        _check_range("", "timestep", self.timestep, 0.0, 0.05, low_open=True)
+        _check_range("", "rho", self.rho, 0.0, 2e4, low_open=True)  # mercury: 1.35e4
+        _check_range("", "fin_mass", self.fin_mass, MIN_MASS, MAX_MAGNITUDE)
+        _check_range("", "gravity", self.gravity, 0.0, 100.0)
+        _check_range("", "timestep", self.timestep, 1e-5, 0.05)  # 1e-5: 2000 substeps a step
         if not isinstance(self.hull_fixed, bool):
             raise ValueError(f"hull_fixed must be a bool, got {self.hull_fixed!r}")
         if self.fin_mode not in FIN_MODES:
@@ -438,9 +465,10 @@ class DuckConfig:
         mass = self.rho * self.displaced_volume - 2 * self.mechanism.shaft_mass - 4 * self.fin_mass
         if mass <= 0:
             raise ValueError(
-                "hull.mass=None asks for neutral buoyancy, but the shafts and fins already "
-                f"outweigh the displaced water (hull mass would be {mass:.4g} kg); lower "
-                "fin_mass / mechanism.shaft_mass or set hull.mass"
+                f"hull.mass=None asks for neutral buoyancy, but at rho={self.rho!r} kg/m³ the "
+                f"shafts and fins already outweigh the displaced water (hull mass would be "
+                f"{mass:.4g} kg); raise rho, lower fin_mass / mechanism.shaft_mass or set "
+                "hull.mass"
             )
         return mass
 

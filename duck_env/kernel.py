@@ -88,6 +88,7 @@ class _Tables(ctypes.Structure):
         ("travel_back_emf", ctypes.c_double), ("travel_low", ctypes.c_double),
         ("travel_high", ctypes.c_double),
         ("nparam", ctypes.c_int), ("params", _double_p),
+        ("nangle", ctypes.c_int), ("angle_qpos", _int_p),
     ]
 
 

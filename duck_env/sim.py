@@ -23,6 +23,7 @@ from duck_env.stepping import (
     _as_slice,
     make_stepper,
     reset_data,
+    state_sane,
     velocities_sane,
 )
 
@@ -195,5 +196,6 @@ class DuckSim:
         )
 
     def state_is_sane(self) -> bool:
-        """True while the state is finite and no generalized speed exceeds ``DIVERGENCE_SPEED``."""
-        return velocities_sane(self.data.qvel)
+        """True while the state is finite, no generalized speed exceeds ``DIVERGENCE_SPEED``
+        and no shaft or fin angle is past ±``MAX_ANGLE`` (a stop gave way)."""
+        return state_sane(self.data.qpos, self.data.qvel, self.stepper.angle_qpos)

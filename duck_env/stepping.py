@@ -31,8 +31,10 @@ from duck_env.model import ModelIndex
 from duck_env.parameters import NUM_PARAMETERS, SUPPLY_VOLTAGE, default_rows
 from duck_env.servo import TravelLimit, travel_limited_command
 
-# A generalized velocity this large (m/s or rad/s) means the integration has blown up.
+# A generalized velocity this large (m/s or rad/s) means the integration has blown up;
+# a shaft or fin angle beyond ±MAX_ANGLE (rad) that a stop gave way (the C kernel's too).
 DIVERGENCE_SPEED = 1e3
+MAX_ANGLE = float(np.pi)
 # StepOutputs.diverged values besides 0: the state went insane, or MuJoCo raised (C only)
 DIVERGED, MUJOCO_ERROR = 1, 2
 
@@ -41,6 +43,14 @@ def velocities_sane(qvel: np.ndarray) -> bool:
     """True while every generalized speed is finite and below ``DIVERGENCE_SPEED``."""
     # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
     return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
+
+
+def state_sane(qpos: np.ndarray, qvel: np.ndarray, angle_qpos: np.ndarray) -> bool:
+    """:func:`velocities_sane`, and the hinge angles ``qpos[angle_qpos]`` (shafts, fins)
+    within ±``MAX_ANGLE``: past it a stop has given way and the mechanism is no longer
+    the one modelled."""
+    return velocities_sane(qvel) and bool(np.abs(qpos[angle_qpos]).max(initial=0.0)
+                                          <= MAX_ANGLE)
 
 
 def reset_data(
@@ -173,6 +183,9 @@ class Stepper:
         if outputs is None:
             outputs = StepOutputs.allocate(model, tables, len(datas))
         self.outputs = outputs
+        # the hinge angles the divergence check bounds (shafts and fins)
+        self.angle_qpos = np.concatenate([index.shaft_qpos, index.fin_a_qpos,
+                                          index.fin_b_qpos]).astype(np.int32)
         # a substep has run since the simulation's reset and it has not diverged, so its
         # hydrodynamic records are meaningful
         self.fresh = np.zeros(len(datas), dtype=bool)
@@ -300,7 +313,7 @@ class NumpyStepper(Stepper):
                     continue
                 if not self._guarded(i, mujoco.mj_step2):
                     continue
-                if velocities_sane(data.qvel):
+                if state_sane(data.qpos, data.qvel, self.angle_qpos):
                     survivors.append(k)
                     continue
                 out.diverged[i] = DIVERGED
@@ -443,7 +456,8 @@ class CompiledStepper(Stepper):
             plate_chord=tables.plate_chord, plate_mass_folded=tables.plate_mass_folded,
             plate_mass_open=tables.plate_mass_open, plate_force_folded=tables.plate_force_folded,
             **_travel_fields(self.travel), nparam=NUM_PARAMETERS,
-            params=kernel.pointer(self.parameters),
+            params=kernel.pointer(self.parameters), nangle=len(self.angle_qpos),
+            angle_qpos=kernel.pointer(self.angle_qpos, int_p),
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
                for name, a in arrays.items()},
         )

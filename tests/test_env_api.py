@@ -473,3 +473,28 @@ def test_a_step_that_diverges_reports_finite_info_of_the_state_it_left(env_id, b
         [key for key, value in info.items() if not np.isfinite(value).all()]
     assert np.array_equal(info["fin_angle"], obs[14:16])
     assert np.array_equal(info["shaft_angle"], obs[10:12])
+
+
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_a_stop_that_gives_way_is_a_divergence_not_an_observation_out_of_bounds(backend):
+    """Divergence contract: with v0's soft stops and 10× its servo torque, bang-bang
+    strokes drive a fin past ±180° (the stop gave way); that ends the episode as a
+    divergence, so every observation returned stays inside the declared bounds."""
+    import dataclasses
+
+    from duck_env import DuckConfig
+
+    v0 = DuckConfig.v0()
+    config = dataclasses.replace(v0, mechanism=dataclasses.replace(v0.mechanism,
+                                                                   torque_limit=29.4))
+    env = gym.make("duck_env/DuckSwim-v1", config=config, backend=backend)
+    env.reset(seed=0)
+    diverged = 0
+    for k in range(300):
+        action = np.full(2, 1.0 if (k // 10) % 2 else -1.0)
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        if terminated or truncated:
+            diverged += info["diverged"]
+            env.reset()
+    assert diverged >= 1

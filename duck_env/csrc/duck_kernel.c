@@ -71,6 +71,9 @@ typedef struct {
      simulation i's, nparam columns in DUCK_PARAMETERS order */
   int nparam;
   const double* params;
+  /* hinge angles (shafts, fins) whose |value| > MAX_ANGLE means a stop gave way */
+  int nangle;
+  const int* angle_qpos;
 } duck_tables;
 
 /* Columns of a parameter row, in duck_env.parameters.NAMES order (checked at load). */
@@ -110,6 +113,7 @@ typedef struct {
 
 #define ERROR_SIZE 256
 #define DIVERGED 1
+#define MAX_ANGLE 3.141592653589793  /* rad; duck_env.stepping.MAX_ANGLE */
 #define MUJOCO_ERROR 2
 
 /* MuJoCo reports fatal errors (e.g. an arena overflow) through mju_user_error, whose
@@ -400,9 +404,11 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
     }
 }
 
-static int state_is_sane(const mjModel* m, const mjData* d, double max_speed) {
+static int state_is_sane(const duck_tables* t, const mjModel* m, const mjData* d) {
   for (int n = 0; n < m->nv; n++)
-    if (!(fabs(d->qvel[n]) < max_speed)) return 0;  /* NaN fails too */
+    if (!(fabs(d->qvel[n]) < t->max_speed)) return 0;  /* NaN fails too */
+  for (int k = 0; k < t->nangle; k++)  /* a hinge past ±π: its stop gave way */
+    if (!(fabs(d->qpos[t->angle_qpos[k]]) <= MAX_ANGLE)) return 0;
   return 1;
 }
 
@@ -541,7 +547,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
         mj_factorM(m, d);
       }
       mj_step2(m, d);
-      if (!state_is_sane(m, d, t->max_speed)) {
+      if (!state_is_sane(t, m, d)) {
         out->diverged[i] = DIVERGED;
         /* freeze the simulation in the state the failing substep started from, so its
            records (observation, info) stay finite; mj_forward without water loads */
@@ -732,7 +738,7 @@ int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
   X(plate_strip_pos) X(plate_strip_mass) X(plate_chord) X(plate_mass_folded) \
   X(plate_mass_open) X(plate_force_folded) X(joint_slot) X(power_qpos) \
   X(travel_deceleration) X(travel_time) X(travel_gain) X(travel_torque_limit) \
-  X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params)
+  X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params) X(nangle) X(angle_qpos)
 #define DUCK_OUTPUTS_FIELDS(X) \
   X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
   X(command_torque_sum) X(completed) X(diverged) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \

@@ -64,6 +64,7 @@ def as_config(config: DuckConfig | dict | None, default: Callable[[], DuckConfig
 
 
 MAX_FRAME_SKIP = 2**31 - 1  # substeps per call: a C int in the kernel
+MAX_RESET_NOISE = 1.0
 
 
 def check_env_arguments(
@@ -76,10 +77,17 @@ def check_env_arguments(
     if not (isinstance(frame_skip, (int, np.integer)) and 1 <= frame_skip <= MAX_FRAME_SKIP):
         raise ValueError(f"frame_skip must be an integer in [1, {MAX_FRAME_SKIP}], got "
                          f"{frame_skip!r}")
-    if not (np.isfinite(episode_seconds) and episode_seconds > 0):
-        raise ValueError(f"episode_seconds must be finite and > 0, got {episode_seconds!r}")
-    if not (np.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
-        raise ValueError(f"reset_noise_scale must be >= 0, got {reset_noise_scale!r}")
+    if not (isinstance(episode_seconds, (int, float, np.integer, np.floating))
+            and not isinstance(episode_seconds, bool)
+            and np.isfinite(episode_seconds) and episode_seconds > 0):
+        raise ValueError(f"episode_seconds must be a finite number > 0, got "
+                         f"{episode_seconds!r}")
+    if not (isinstance(reset_noise_scale, (int, float, np.integer, np.floating))
+            and not isinstance(reset_noise_scale, bool)
+            and 0 <= reset_noise_scale <= MAX_RESET_NOISE):
+        # beyond 1 rad the shafts could start past their stops and speeds near divergence
+        raise ValueError(f"reset_noise_scale must be a number in [0, {MAX_RESET_NOISE}] "
+                         f"(rad and m/s or rad/s), got {reset_noise_scale!r}")
 
 
 def noisy_start(
@@ -107,7 +115,11 @@ def episode_over(time: np.ndarray | float, episode_seconds: float, timestep: flo
 
 def check_action(action: np.ndarray) -> np.ndarray:
     """The action as float64 (2,) clipped to [-1, 1]; ``ValueError`` if NaN, inf or misshaped."""
-    action = np.asarray(action, dtype=np.float64).reshape(-1)
+    try:
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be 2 real numbers (allowed range [-1, 1]), got "
+                         f"{action!r}") from None
     if action.shape != (2,):
         raise ValueError(f"action must have shape (2,), got {action.shape}")
     if not np.isfinite(action).all():

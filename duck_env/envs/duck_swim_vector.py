@@ -290,7 +290,11 @@ class DuckSwimVectorEnv(VectorEnv):
 def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
     """Actions as float64 (num_envs, 2) clipped to [-1, 1]; ``ValueError`` naming the
     first sub-env whose action is NaN or inf, or if misshaped."""
-    actions = np.asarray(actions, dtype=np.float64)
+    try:
+        actions = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"actions must be real numbers of shape ({num_envs}, 2) (allowed "
+                         f"range [-1, 1]), got {actions!r}") from None
     if actions.shape != (num_envs, 2):  # a transposed (2, N) batch would scramble sub-envs
         raise ValueError(f"actions must have shape ({num_envs}, 2), got {actions.shape}")
     finite = np.isfinite(actions).all(axis=1)
