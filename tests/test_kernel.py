@@ -550,6 +550,31 @@ def _arena_that_overflows_when_stepping() -> tuple[int, int]:
     pytest.skip("no arena size makes this MuJoCo overflow while stepping")
 
 
+def test_mujoco_error_inside_the_kernel_raises_on_the_installed_mujoco():
+    """Error contract, on whatever MuJoCo is installed: a MuJoCo error (mju_error) raised
+    inside the kernel's substep loop (injected through the kernel's test hook at the 5th
+    substep) raises mujoco.FatalError with its message instead of ending the process,
+    flags only that simulation of a batch (the other keeps its records), and a reset
+    recovers it."""
+    batch = BatchDuckSim(DuckConfig(), 2, backend="c")
+    lib = kernel.load_library()
+    lib.duck_inject_fault.argtypes = [ctypes.c_long]
+    lib.duck_inject_fault(4)
+    try:
+        with pytest.raises(mujoco.FatalError, match="injected fault"):
+            batch.advance(np.array([1]), 16, np.full((2, 2), 0.5))
+    finally:
+        lib.duck_inject_fault(-1)
+    assert batch.outputs.diverged.tolist() == [0, 2]
+    assert batch.outputs.completed[1] == 4
+    batch.advance(None, 16, np.full((2, 2), 0.5))  # the flagged one is skipped
+    assert batch.outputs.completed.tolist() == [16, 0]
+    batch.reset(1)
+    batch.advance(None, 16, np.full((2, 2), 0.5))
+    assert batch.outputs.completed.tolist() == [16, 16]
+    assert not batch.outputs.diverged.any()
+
+
 def test_mujoco_error_in_kernel_raises_instead_of_exiting():
     """Error contract: a fatal MuJoCo error inside the kernel (an arena overflow) raises
     mujoco.FatalError with MuJoCo's message instead of ending the process (MuJoCo's

@@ -505,6 +505,12 @@ static void limit_travel(const duck_tables* t, mjData* d, const double* command,
   }
 }
 
+/* Test-only fault injection: the substep (counted over the process) at which the kernel
+   calls mju_error as a MuJoCo failure would; -1 (the default): never. Lets the test suite
+   check the error path on MuJoCo versions where no arena size overflows. */
+static _Atomic long fault_countdown = -1;
+void duck_inject_fault(long substeps) { atomic_store(&fault_countdown, substeps); }
+
 static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i, int nsub,
                         int hydrodynamics, const double* ctrl, const duck_outputs* out) {
   const size_t per_body = (size_t)t->nbody * 6;
@@ -539,6 +545,8 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       memcpy(sane_qvel, d->qvel, m->nv * sizeof(double));
       sane_time = d->time;
       limit_travel(t, d, command, prm);
+      if (atomic_load(&fault_countdown) >= 0 && atomic_fetch_sub(&fault_countdown, 1) == 0)
+        mju_error("duck_env injected fault (duck_inject_fault, tests only)");
       mj_step1(m, d);
       if (hydrodynamics) {
         water_loads(t, m, d, prm, jac, out->drag + i * per_body, out->buoyancy + i * per_body,
