@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
-from agents.run_files import append_eval_log, save_policy_dir
+from agents.run_files import append_eval_log, record_session, save_policy_dir
 
 
 class SavePolicyDir(BaseCallback):
@@ -78,3 +78,22 @@ class Checkpoint(CheckpointCallback):
                 if old != newest:
                     old.unlink()
         return keep_going
+
+
+class SessionClock(BaseCallback):
+    """At every checkpoint (each ``checkpoint_calls`` calls) and at least every ``every``
+    seconds, record the session so far in the run's ``timing.json`` (``complete:
+    false``), so a killed run's time is not lost; ``session(complete)`` gives the record."""
+
+    def __init__(self, run_dir: Path, session, checkpoint_calls: int, every: float = 30.0):
+        super().__init__()
+        self.run_dir, self.session, self.every = Path(run_dir), session, float(every)
+        self.checkpoint_calls = max(int(checkpoint_calls), 1)
+        self._last = time.time()
+
+    def _on_step(self) -> bool:
+        if (self.n_calls % self.checkpoint_calls == 0
+                or time.time() - self._last >= self.every):
+            record_session(self.run_dir, self.session(False))
+            self._last = time.time()
+        return True

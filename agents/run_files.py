@@ -9,6 +9,7 @@ folders (``best/``, ``final/``; ``model.zip`` + ``vecnormalize.pkl`` + ``config.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import re
 import warnings
@@ -146,3 +147,28 @@ def latest_checkpoint(run_dir: Path) -> tuple[int, Path, Path | None, Path | Non
                     buffer if buffer.exists() else None)
     return (steps, model_path, vecnorm if vecnorm.exists() else None,
             buffer if buffer.exists() else None)
+
+
+TIMING_FILE = "timing.json"
+
+
+def record_session(run_dir: Path, summary: dict[str, Any]) -> None:
+    """Put this session's ``summary`` (keyed by its ``started`` time) into the run's
+    ``timing.json``, replacing its earlier record, and rewrite the total; written to a
+    temporary file and renamed, so a kill leaves the previous version. Sessions that were
+    killed keep the last record they wrote (``complete: false``)."""
+    path = Path(run_dir) / TIMING_FILE
+    sessions = []
+    if path.exists():
+        try:
+            sessions = json.loads(path.read_text()).get("sessions", [])
+        except (json.JSONDecodeError, AttributeError):
+            warnings.warn(f"{path} is unreadable; starting its session list afresh",
+                          UserWarning, stacklevel=2)
+    sessions = [s for s in sessions if s.get("started") != summary["started"]] + [summary]
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps({
+        "sessions": sessions,
+        "total_wall_s": round(sum(s.get("wall_s_this_session", 0.0) for s in sessions), 1),
+    }, indent=2))
+    os.replace(temporary, path)

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import json
 import os
 import pickle
 import platform
@@ -58,6 +57,7 @@ from agents.run_files import (
     latest_checkpoint,
     read_config,
     read_eval_log,
+    record_session,
     save_policy_dir,
     write_config,
 )
@@ -391,9 +391,23 @@ def train(
         if config.get("init_from") is not None:
             warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
-    from agents.callbacks import Checkpoint, DistanceEvalCallback, SavePolicyDir
+    from agents.callbacks import Checkpoint, DistanceEvalCallback, SavePolicyDir, SessionClock
 
     t0 = time.time()
+    start_steps = int(model.num_timesteps)
+    started = time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(t0))
+
+    def session(complete: bool) -> dict[str, Any]:
+        steps_run, wall = int(model.num_timesteps) - start_steps, time.time() - t0
+        return {
+            "run_dir": str(run_dir), "algo": algo, "started": started, "complete": complete,
+            "num_timesteps": int(model.num_timesteps), "steps_this_session": steps_run,
+            "wall_s_this_session": round(wall, 1),
+            "fps_this_session": round(steps_run / wall, 1) if wall > 0 else None,
+            "machine": f"{platform.node()} ({os.cpu_count()} cpus), "
+                       f"python {sys.version.split()[0]}",
+        }
+
     eval_cb = DistanceEvalCallback(
         eval_venv,
         n_eval_episodes=config["eval"]["episodes"],
@@ -415,42 +429,24 @@ def train(
         save_vecnormalize=True,
         save_replay_buffer=hasattr(model, "replay_buffer"),
     )
-    start_steps = int(model.num_timesteps)
     remaining = config["total_timesteps"] - start_steps
+    record_session(run_dir, session(False))  # a run killed from here on keeps a record
     if remaining > 0:
         model.learn(
             total_timesteps=remaining,
-            callback=[checkpoint_cb, eval_cb],
+            callback=[checkpoint_cb, eval_cb,
+                      SessionClock(run_dir, session, checkpoint_cb.save_freq)],
             tb_log_name=algo.upper(),
             reset_num_timesteps=ckpt is None,
             progress_bar=progress_bar,
         )
-    wall = time.time() - t0
+    summary = session(True)
     save_policy_dir(model, run_dir / "final", config)
     if not (run_dir / "best" / MODEL_FILE).exists():
         save_policy_dir(model, run_dir / "best", config)
     venv.close()
     eval_venv.close()
-
-    steps_run = int(model.num_timesteps) - start_steps
-    summary = {
-        "run_dir": str(run_dir),
-        "algo": algo,
-        "num_timesteps": int(model.num_timesteps),
-        "steps_this_session": steps_run,
-        "wall_s_this_session": round(wall, 1),
-        "fps_this_session": round(steps_run / wall, 1) if wall > 0 else None,
-        "machine": f"{platform.node()} ({os.cpu_count()} cpus), python {sys.version.split()[0]}",
-    }
-    sessions = []
-    timing_path = run_dir / "timing.json"
-    if timing_path.exists():
-        sessions = json.loads(timing_path.read_text()).get("sessions", [])
-    sessions.append(summary)
-    timing_path.write_text(json.dumps({
-        "sessions": sessions,
-        "total_wall_s": round(sum(s["wall_s_this_session"] for s in sessions), 1),
-    }, indent=2))
+    record_session(run_dir, summary)
     if final_eval:
         summary["eval"] = final_evaluation(run_dir, config)
     return summary

@@ -216,3 +216,54 @@ def test_resume_skips_damaged_checkpoints_and_torn_logs(tmp_path):
     (tmp_path / "config.yaml").write_text("")
     with pytest.raises(ValueError, match="config.yaml holds no settings"):
         read_config(tmp_path / "config.yaml")
+
+
+def test_runs_killed_at_random_moments_resume_and_keep_their_time(tmp_path):
+    """Kill-safety, end to end: a duck-train run SIGKILLed twice at random moments (maybe
+    mid-write of a checkpoint or of timing.json) and resumed each time ends as a
+    consistent run: the step count only grows, every session (the killed ones too) is in
+    timing.json with its time, and the final policy loads and acts."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run_dir = tmp_path / "run"
+    base = [sys.executable, "-m", "agents.train_cli", "--total-timesteps", "8000",
+            "--hp", "n_steps=256", "--hp", "batch_size=128", "--no-final-eval",
+            "--checkpoint-freq", "500", "--eval-freq", "2000", "--eval-episodes", "1",
+            "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
+            "--n-envs", "2"]
+    rng = np.random.default_rng(0)
+    steps_seen = [0]
+    for attempt in range(3):
+        command = base + (["--run-dir", str(run_dir)] if attempt == 0
+                          else ["--resume", str(run_dir)])
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
+        if attempt < 2:
+            deadline = time.time() + 120
+            while time.time() < deadline and (latest_checkpoint(run_dir) or (0,))[0] <= \
+                    steps_seen[-1]:
+                time.sleep(0.2)  # this session has written a checkpoint
+            time.sleep(rng.uniform(0.5, 3.0))
+            process.send_signal(signal.SIGKILL)
+            process.wait()
+            checkpoint = latest_checkpoint(run_dir)
+            assert checkpoint is not None
+            steps_seen.append(checkpoint[0])
+        else:
+            assert process.wait(timeout=300) == 0
+    timing = json.loads((run_dir / "timing.json").read_text())
+    sessions = timing["sessions"]
+    assert [s["complete"] for s in sessions][-1] is True
+    assert len(sessions) == 3, sessions  # both killed sessions kept their record
+    steps = [s["num_timesteps"] for s in sessions]
+    assert steps == sorted(steps) and steps[-1] >= 8000
+    assert steps_seen == sorted(steps_seen)
+    assert timing["total_wall_s"] == pytest.approx(
+        sum(s["wall_s_this_session"] for s in sessions), abs=0.2)
+    policy = load_policy(run_dir / "final", gym.make(ENV_ID, episode_seconds=2.0))
+    action, _ = policy.predict(np.zeros(18))
+    assert action.shape == (2,) and np.isfinite(action).all()
