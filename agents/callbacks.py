@@ -3,6 +3,7 @@ with the distance swum, checkpoints that keep one replay buffer."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -11,7 +12,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
-from agents.run_files import append_eval_log, record_session, save_policy_dir
+from agents.run_files import append_eval_log, record_session, save_policy_dir, write_manifest
 
 
 class SavePolicyDir(BaseCallback):
@@ -67,17 +68,39 @@ class DistanceEvalCallback(EvalCallback):
 
 
 class Checkpoint(CheckpointCallback):
-    """CheckpointCallback (model + VecNormalize together) keeping only the newest
-    replay buffer (SAC's is hundreds of MB)."""
+    """CheckpointCallback whose checkpoint (model, VecNormalize, replay buffer) is written
+    under temporary names, renamed into place, and sealed by a manifest written last
+    (:func:`agents.run_files.write_manifest`), so a kill at any moment leaves either a
+    whole checkpoint or one ``--resume`` skips; keeps only the newest replay buffer
+    (SAC's is hundreds of MB)."""
 
     def _on_step(self) -> bool:
-        keep_going = super()._on_step()
-        if self.save_replay_buffer and self.n_calls % self.save_freq == 0:
-            newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+        if self.n_calls % self.save_freq != 0:
+            return True
+        final = {"model": Path(self._checkpoint_path(extension="zip"))}
+        vecnorm = self.model.get_vec_normalize_env()
+        if self.save_vecnormalize and vecnorm is not None:
+            final["vecnormalize"] = Path(self._checkpoint_path("vecnormalize_", extension="pkl"))
+        if self.save_replay_buffer and getattr(self.model, "replay_buffer", None) is not None:
+            final["replay_buffer"] = Path(self._checkpoint_path("replay_buffer_",
+                                                                extension="pkl"))
+        partial = {kind: path.with_name(path.stem + ".partial" + path.suffix)
+                   for kind, path in final.items()}
+        self.model.save(partial["model"])
+        if "vecnormalize" in partial:
+            vecnorm.save(str(partial["vecnormalize"]))
+        if "replay_buffer" in partial:
+            self.model.save_replay_buffer(partial["replay_buffer"])
+        for kind, path in partial.items():
+            os.replace(path, final[kind])
+        write_manifest(final["model"], self.num_timesteps, list(final.values()))
+        if self.verbose >= 2:
+            print(f"Saving checkpoint {final['model']}")
+        if "replay_buffer" in final:
             for old in Path(self.save_path).glob(f"{self.name_prefix}_replay_buffer_*.pkl"):
-                if old != newest:
+                if old != final["replay_buffer"]:
                     old.unlink()
-        return keep_going
+        return True
 
 
 class SessionClock(BaseCallback):

@@ -9,6 +9,7 @@ folders (``best/``, ``final/``; ``model.zip`` + ``vecnormalize.pkl`` + ``config.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import re
@@ -119,18 +120,56 @@ def _intact_pickle(path: Path) -> bool:
         return False
 
 
+def _manifest_path(model_path: Path) -> Path:
+    return model_path.with_suffix(".json")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def write_manifest(model_path: Path, steps: int, files: list[Path]) -> None:
+    """Seal a checkpoint: ``<model>.json`` with its step count and the SHA-256 of each of
+    its ``files``, written last (temporary name, then renamed)."""
+    manifest = {"num_timesteps": int(steps),
+                "files": {Path(f).name: _sha256(Path(f)) for f in files}}
+    target = _manifest_path(model_path)
+    temporary = target.with_name(target.name + ".tmp")
+    temporary.write_text(json.dumps(manifest, indent=1))
+    os.replace(temporary, target)
+
+
+def _sealed(model_path: Path) -> bool:
+    """The checkpoint's manifest exists and every file it lists has its recorded hash."""
+    try:
+        manifest = json.loads(_manifest_path(model_path).read_text())
+        return all(_sha256(model_path.parent / name) == digest
+                   for name, digest in manifest["files"].items())
+    except (OSError, ValueError, KeyError, AttributeError):
+        return False
+
+
 def latest_checkpoint(run_dir: Path) -> tuple[int, Path, Path | None, Path | None] | None:
-    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest checkpoint
-    whose files are whole: one left empty or truncated by a kill is skipped (with a
-    warning) for the one before it."""
+    """(steps, model zip, VecNormalize pkl, replay buffer pkl) of the newest whole
+    checkpoint: sealed by its manifest with matching hashes (or, in runs from before
+    manifests, with files that read whole). One a kill left incomplete is skipped, with a
+    warning, for the one before it."""
     folder = Path(run_dir) / "checkpoints"
     found = sorted(((int(m.group(1)), p) for p in folder.glob("rl_model_*_steps.zip")
                     if (m := _CKPT.search(p.name))), reverse=True)
     # (A finished run's final/ counts too, if newer than its last checkpoint.)
     normalized = any(folder.glob("rl_model_vecnormalize_*_steps.pkl"))  # the run uses it
+    sealing = any(folder.glob("rl_model_*_steps.json"))  # the run writes manifests
     for steps, model_path in found:
         vecnorm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
-        if _intact_zip(model_path) and (not normalized or _intact_pickle(vecnorm)):
+        if sealing and _sealed(model_path):
+            break
+        if not sealing and _intact_zip(model_path) and (
+                not normalized or _intact_pickle(vecnorm)):
             break
         warnings.warn(f"checkpoint {model_path.name} is damaged (a run killed while saving "
                       f"it?); using the one before it", stacklevel=2)

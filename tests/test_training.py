@@ -267,3 +267,30 @@ def test_runs_killed_at_random_moments_resume_and_keep_their_time(tmp_path):
     policy = load_policy(run_dir / "final", gym.make(ENV_ID, episode_seconds=2.0))
     action, _ = policy.predict(np.zeros(18))
     assert action.shape == (2,) and np.isfinite(action).all()
+
+
+def test_resume_takes_the_newest_sealed_checkpoint(tmp_path):
+    """Kill-safety with manifests: a checkpoint counts only once its manifest (written
+    last) is there and every file matches its recorded SHA-256; one killed before its
+    seal, or whose file changed after it, is skipped with a warning."""
+    import pickle
+    import zipfile
+
+    from agents.run_files import write_manifest
+
+    folder = tmp_path / "checkpoints"
+    folder.mkdir()
+    for steps in (1000, 2000, 3000):
+        model = folder / f"rl_model_{steps}_steps.zip"
+        with zipfile.ZipFile(model, "w") as archive:
+            archive.writestr("data", "x" * 100)
+        stats = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
+        stats.write_bytes(pickle.dumps(steps))
+        if steps < 3000:  # 3000: killed after renaming, before the manifest
+            write_manifest(model, steps, [model, stats])
+    with pytest.warns(UserWarning, match="rl_model_3000_steps.zip is damaged"):
+        assert latest_checkpoint(tmp_path)[0] == 2000
+    (folder / "rl_model_vecnormalize_2000_steps.pkl").write_bytes(pickle.dumps("changed"))
+    with pytest.warns(UserWarning, match="damaged"):
+        assert latest_checkpoint(tmp_path)[0] == 1000
+    assert (folder / "rl_model_1000_steps.json").exists()
