@@ -7,8 +7,6 @@ the physics changes between runs.
 
 from __future__ import annotations
 
-import gymnasium as gym
-
 import duck_env
 from agents.evaluation import rollout
 from agents.loading import load_policy
@@ -36,7 +34,7 @@ def distance_at(kind: str, what: float | str, config: DuckConfig, seconds: float
     if kind == "prescribed":
         trace = run_prescribed(float(what), config=config, seconds=seconds)
         return float(trace.x[-1] - trace.x[0])
-    env = gym.make(duck_env.ENV_ID, config=config, episode_seconds=seconds,
+    env = duck_env.make(duck_env.ENV_ID, config=config, episode_seconds=seconds,
                    reset_noise_scale=0.0)
     if kind == "torque":
         policy = SinusoidalPolicy(env, period_s=float(what))

@@ -121,7 +121,7 @@ def evaluate_and_report(
     env_kwargs.setdefault("episode_seconds", seconds)
     if reset_noise_scale is not None:
         env_kwargs["reset_noise_scale"] = reset_noise_scale
-    env = gym.make(env_id, **env_kwargs)
+    env = duck_env.make(env_id, **env_kwargs)
     names = list(names or []) + [None] * (len(specs) - len(names or []))
     evaluations = []
     for spec, name in tqdm(list(zip(specs, names, strict=True)), desc="policies",
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> None:
         return
 
     noise = 0.0 if args.reset_noise is None else args.reset_noise
-    env = gym.make(args.env_id, episode_seconds=args.seconds,
+    env = duck_env.make(args.env_id, episode_seconds=args.seconds,
                    reset_noise_scale=noise, **_env_assignments(args.env))
     rows = []
     for period in tqdm(args.periods, desc="baseline runs", unit="run"):

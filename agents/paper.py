@@ -16,7 +16,6 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 
-import gymnasium as gym
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -181,7 +180,7 @@ def run_torque(
 ) -> Trace:
     """Run ``DuckSwim-v1`` (``config``: its vehicle) with the :class:`SinusoidalPolicy`, no
     reset noise; the trace."""
-    env = gym.make(duck_env.ENV_ID, config=config, episode_seconds=seconds,
+    env = duck_env.make(duck_env.ENV_ID, config=config, episode_seconds=seconds,
                    reset_noise_scale=0.0)
     policy = SinusoidalPolicy(env.unwrapped, amplitude_deg=amplitude_deg, period_s=period)
     recorder = SubstepRecorder(reference=lambda t: policy.reference(t)[0])

@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import duck_env
 from agents.evaluation import positive_work
 from duck_env.tasks import HoldHeading, ReachWaypoint
 
@@ -147,7 +148,7 @@ def compare(env_id: str, models: list[str], episodes: int = 20, out: str | Path 
 
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    env = gym.make(env_id, **{**(env_kwargs or {}), **({"randomize": True} if randomize
+    env = duck_env.make(env_id, **{**(env_kwargs or {}), **({"randomize": True} if randomize
                                                         else {})})
     heading = isinstance(env.unwrapped.task, HoldHeading)
     policies = {"steering baseline (paper's drive, t0 = 1 s)": HeadingController(env)}

@@ -43,7 +43,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import yaml
 
@@ -202,7 +201,7 @@ def _make_env(env_id: str, env_kwargs: dict[str, Any], clock_period: float | Non
     from agents.wrappers import ClockObservation
 
     torch.set_num_threads(torch_threads)
-    env = gym.make(env_id, **build_env_kwargs(env_kwargs))
+    env = duck_env.make(env_id, **build_env_kwargs(env_kwargs))
     if clock_period is not None:
         env = ClockObservation(env, clock_period)
     return Monitor(env)

@@ -33,27 +33,46 @@ for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
             id=_id,
             entry_point=f"duck_env.envs.duck_swim:{_env}",
             vector_entry_point=f"duck_env.envs.duck_swim_vector:{_vector}",
-            max_episode_steps=None,  # the env truncates itself at episode_seconds
+            # the env's own 30 s of 20-ms steps, so gym.spec tells the horizon (the env
+            # also truncates itself at episode_seconds, whatever frame_skip is)
+            max_episode_steps=1500,
         )
 
 # Tasks beyond swimming forward, on the v1 vehicle (duck_env.tasks)
 HEADING_ENV_ID = "duck_env/DuckHeading-v1"
 WAYPOINT_ENV_ID = "duck_env/DuckWaypoint-v1"
 # (60 s to a waypoint: the paper's drive needs about 20 s to turn round to one behind it)
-for _id, _kwargs in ((HEADING_ENV_ID, {"task": HoldHeading()}),
-                     (WAYPOINT_ENV_ID, {"task": ReachWaypoint(), "episode_seconds": 60.0})):
+for _id, _kwargs, _steps in (
+        (HEADING_ENV_ID, {"task": HoldHeading()}, 1500),
+        (WAYPOINT_ENV_ID, {"task": ReachWaypoint(), "episode_seconds": 60.0}, 3000)):
     if _id not in registry:
         register(
             id=_id,
             entry_point="duck_env.envs.duck_swim:DuckSwimV1Env",
             vector_entry_point="duck_env.envs.duck_swim_vector:DuckSwimV1VectorEnv",
             kwargs=_kwargs,
-            max_episode_steps=None,
+            max_episode_steps=_steps,
         )
 
 ENV_IDS = (ENV_ID, ENV_ID_V0, HEADING_ENV_ID, WAYPOINT_ENV_ID)  # every env duck_env registers
 
+
+def make(env_id: str = ENV_ID, **kwargs):
+    """``gymnasium.make(env_id, **kwargs)`` with a ``TimeLimit`` that agrees with the
+    ``episode_seconds`` (and ``frame_skip``, ``config``) given: the registry's
+    ``max_episode_steps`` is that of the default 30-s (waypoint: 60-s) episode, so a longer
+    episode needs a longer limit (``max_episode_steps`` in ``kwargs`` wins)."""
+    import gymnasium
+
+    from duck_env.envs.duck_swim import episode_steps
+
+    if "max_episode_steps" not in kwargs and (
+            "episode_seconds" in kwargs or "frame_skip" in kwargs or "config" in kwargs):
+        kwargs["max_episode_steps"] = episode_steps(env_id, kwargs)
+    return gymnasium.make(env_id, **kwargs)
+
 __all__ = [
+    "make",
     "ENV_IDS",
     "HEADING_ENV_ID",
     "WAYPOINT_ENV_ID",

@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-import gymnasium as gym
 from tqdm import tqdm
 
 import duck_env
@@ -70,7 +69,7 @@ def limits_table(models: list[str], config: DuckConfig | None = None) -> str:
     drives = [(name, name) for name in HARSH_DRIVES] + [(m, m) for m in models]
     limit = None
     for label, drive in tqdm(drives, desc="limits", unit="run"):
-        env = gym.make(duck_env.ENV_ID, reset_noise_scale=0.0, config=config)
+        env = duck_env.make(duck_env.ENV_ID, reset_noise_scale=0.0, config=config)
         policy = drive if drive in HARSH_DRIVES else load_policy(drive, env)
         lim = run_limits(env, policy)
         env.close()

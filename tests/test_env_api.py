@@ -498,3 +498,26 @@ def test_a_stop_that_gives_way_is_a_divergence_not_an_observation_out_of_bounds(
             diverged += info["diverged"]
             env.reset()
     assert diverged >= 1
+
+
+@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v1", "duck_env/DuckSwim-v0",
+                                    "duck_env/DuckHeading-v1", "duck_env/DuckWaypoint-v1"])
+def test_the_registry_tells_the_horizon_and_duck_env_make_keeps_it_in_step(env_id):
+    """Registry contract: ``gym.spec(id).max_episode_steps`` is the env's own episode in
+    control steps (so the TimeLimit and the env's clock agree), and ``duck_env.make`` with
+    another ``episode_seconds`` sets a TimeLimit of that length."""
+    import duck_env
+    from duck_env.envs.duck_swim import episode_steps
+
+    env = gym.make(env_id)
+    u = env.unwrapped
+    assert gym.spec(env_id).max_episode_steps == round(u.episode_seconds / u.dt)
+    assert episode_steps(env_id, {}) == gym.spec(env_id).max_episode_steps
+    short = duck_env.make(env_id, episode_seconds=0.5)
+    assert short.spec.max_episode_steps == 25
+    short.reset(seed=0)
+    steps, done = 0, False
+    while not done:
+        *_, terminated, truncated, info = short.step(np.zeros(2))
+        steps, done = steps + 1, terminated or truncated
+    assert terminated or (truncated and steps == 25 and info["time"] == pytest.approx(0.5))

@@ -187,7 +187,10 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
 
     ## Episode End
     Truncation after ``episode_seconds`` of simulated time (the paper's 30 s),
-    whatever ``frame_skip`` is. Termination only if the simulation diverges: then
+    whatever ``frame_skip`` is. The registry's ``max_episode_steps`` (1500: 30 s of 20-ms
+    steps; ``gym.spec(...)`` shows it) adds Gymnasium's ``TimeLimit``, which agrees with
+    the defaults; for longer episodes pass both, e.g. ``episode_seconds=60,
+    max_episode_steps=3000``. Termination only if the simulation diverges: then
     ``info["diverged"]`` is True and the last finite observation is returned.
 
     ## Info
@@ -530,6 +533,21 @@ class DuckSwimV1Env(DuckSwimEnv):
 
 
 CONTROL_STEP = 0.02  # s: v1's control period, whatever the physics step
+
+
+def episode_steps(env_id: str, kwargs: dict[str, Any]) -> int:
+    """Control steps of an episode of ``gymnasium.make(env_id, **kwargs)``: its
+    ``episode_seconds`` (default: the registered one) over its control step (``frame_skip``
+    × ``config.timestep``, v0 and v1 defaults as the envs take them), rounded up."""
+    spec = gym.spec(env_id)
+    merged = {**spec.kwargs, **kwargs}
+    v0 = spec.entry_point.endswith(":DuckSwimEnv")
+    config = as_config(merged.get("config"), DuckConfig.v0 if v0 else DuckConfig)
+    frame_skip = merged.get("frame_skip")
+    if frame_skip is None:
+        frame_skip = 4 if v0 else control_frame_skip(config)
+    dt = frame_skip * config.timestep
+    return max(1, int(np.ceil(merged.get("episode_seconds", 30.0) / dt - 1e-9)))
 
 
 def v1_task(task: Task | None, forward_reward_weight: float, ctrl_cost_weight: float,
