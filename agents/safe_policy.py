@@ -92,7 +92,7 @@ def save_safe(model: Any, vecnormalize: Any | None, folder: str | Path) -> None:
     (folder / ARCHITECTURE_FILE).write_text(json.dumps(architecture, indent=1))
     if vecnormalize is not None and vecnormalize.norm_obs:
         rms = vecnormalize.obs_rms
-        np.savez(folder / NORMALIZATION_FILE, mean=rms.mean, var=rms.var,
+        np.savez(folder / NORMALIZATION_FILE, mean=rms.mean, var=rms.var, count=rms.count,
                  clip_obs=vecnormalize.clip_obs, epsilon=vecnormalize.epsilon)
 
 

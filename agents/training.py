@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import os
 import pickle
 import platform
@@ -60,7 +61,12 @@ from agents.run_files import (
     save_policy_dir,
     write_config,
 )
-from agents.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, WEIGHTS_FILE
+from agents.safe_policy import (
+    ARCHITECTURE_FILE,
+    NORMALIZATION_FILE,
+    WEIGHTS_FILE,
+    has_safe_files,
+)
 from agents.settings import build_env_kwargs, parse_assignment, set_path
 
 COMMON_DEFAULTS: dict[str, Any] = {
@@ -454,9 +460,21 @@ def train(
 def warm_start(model: Any, venv: Any, folder: Path) -> None:
     """Start ``model`` from the policy in ``folder``: its network weights (SB3's
     ``set_parameters``) and, for a ``VecNormalize`` ``venv``, its observation statistics.
-    The return statistics start afresh: the new run's reward may differ (an energy term)."""
+    The return statistics start afresh: the new run's reward may differ (an energy term).
+
+    A policy with fewer observation entries (a forward gait started on a task that appends
+    a heading or a target to the observation) is expanded (:func:`expand_policy`)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
+    folder = Path(folder)
+    architecture = folder / ARCHITECTURE_FILE
+    if architecture.exists():
+        shape = json.loads(architecture.read_text())["observation_shape"]
+        if tuple(shape) != model.observation_space.shape:
+            expand_policy(model, venv, folder)
+            print(f"Starting from the policy in {folder} (observation {shape[0]} -> "
+                  f"{model.observation_space.shape[0]} entries, the new ones at zero weight)")
+            return
     model.set_parameters(str(folder / MODEL_FILE), exact_match=True, device=model.device)
     if venv is not None:
         stats = folder / VECNORM_FILE
@@ -466,6 +484,46 @@ def warm_start(model: Any, venv: Any, folder: Path) -> None:
             saved: VecNormalize = pickle.load(handle)
         venv.obs_rms = copy.deepcopy(saved.obs_rms)
     print(f"Starting from the policy in {folder}")
+
+
+def expand_policy(model: Any, venv: Any, folder: Path) -> None:
+    """Load the safe-format policy in ``folder`` (:mod:`agents.safe_policy`, no
+    unpickling) into ``model`` whose observation has the same entries plus more at the
+    end: the input layers' weights for the new entries start at zero, so the policy and
+    value function start as the given ones; the VecNormalize statistics of the old
+    entries are kept, the new ones start at mean 0, variance 1. ``ValueError`` for
+    networks that differ in anything else."""
+    import torch
+
+    if not has_safe_files(folder):
+        raise FileNotFoundError(f"init_from: {folder} has no {WEIGHTS_FILE} (the safe format "
+                                f"duck-train writes), needed to expand its inputs")
+    source = torch.load(folder / WEIGHTS_FILE, map_location=model.device, weights_only=True)
+    target = model.policy.state_dict()
+    for name, weights in source.items():
+        if name not in target:
+            raise ValueError(f"init_from: {folder} has {name}, the new policy does not")
+        new = target[name]
+        if new.shape == weights.shape:
+            target[name] = weights
+        elif (new.ndim == 2 and new.shape[0] == weights.shape[0]
+              and new.shape[1] > weights.shape[1]):  # an input layer: pad with zeros
+            padded = torch.zeros_like(new)
+            padded[:, : weights.shape[1]] = weights
+            target[name] = padded
+        else:
+            raise ValueError(f"init_from: {name} is {tuple(weights.shape)} in {folder} but "
+                             f"{tuple(new.shape)} here")
+    model.policy.load_state_dict(target)
+    stats = folder / NORMALIZATION_FILE
+    if venv is not None and stats.exists():
+        with np.load(stats, allow_pickle=False) as saved:
+            known = len(saved["mean"])
+            venv.obs_rms.mean[:known] = saved["mean"]
+            venv.obs_rms.var[:known] = saved["var"]
+            venv.obs_rms.mean[known:], venv.obs_rms.var[known:] = 0.0, 1.0
+            if "count" in saved:
+                venv.obs_rms.count = float(saved["count"])
 
 
 def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:

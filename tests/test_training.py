@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -294,3 +296,27 @@ def test_resume_takes_the_newest_sealed_checkpoint(tmp_path):
     with pytest.warns(UserWarning, match="damaged"):
         assert latest_checkpoint(tmp_path)[0] == 1000
     assert (folder / "rl_model_1000_steps.json").exists()
+
+
+def test_init_from_a_forward_gait_on_a_task_with_more_inputs_starts_as_that_gait(tmp_path):
+    """Transfer contract: a forward gait (18 observation entries) started on DuckHeading-v1
+    (20: the heading error's sin and cos appended) gets zero weights on the new entries,
+    so before any update it acts exactly as the gait on the shared entries."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.training import warm_start
+
+    gait = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckswim_v1"
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("duck_env/DuckHeading-v1")]))
+    model = PPO("MlpPolicy", venv, device="cpu", seed=0)
+    warm_start(model, venv, gait)
+    source = load_policy(gait, gym.make("duck_env/DuckSwim-v1"))
+    rng = np.random.default_rng(0)
+    obs = np.stack([gym.make("duck_env/DuckSwim-v1").reset(seed=s)[0] for s in range(3)])
+    obs = obs + rng.normal(0, 0.2, obs.shape)
+    extra = rng.uniform(-1, 1, (3, 2))
+    expected, _ = source.predict(obs)
+    normalized = venv.normalize_obs(np.concatenate([obs, extra], axis=1))
+    actions, _ = model.predict(normalized, deterministic=True)
+    np.testing.assert_allclose(actions, expected, atol=1e-6)
