@@ -1,0 +1,176 @@
+"""``duck-view``: watch the vehicle swim, live, in MuJoCo's viewer (passive mode).
+
+    duck-view                                          # the paper's drive, t0 = 1 s
+    duck-view --model agents/pretrained/ppo_duckswim_v1
+    duck-view --env-id duck_env/DuckHeading-v1         # the steering baseline
+
+The env steps the physics (water forces included: the viewer only draws); each control
+step the fin pairs' thrust (green) and the hull's drag (red) are drawn as arrows, and the
+step's ``info`` (time, position, speed, shaft and fin angles, power) as text. Keys: space
+pauses and resumes, backspace resets (a new seed). Needs a display (X11/Wayland, or
+``xvfb-run``) and ``MUJOCO_GL`` unset or ``glfw``. ``--frames N`` stops after N control
+steps (for scripts and tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+import duck_env
+
+ARROW_SCALE = 2.0  # m of arrow per N of force
+KEY_SPACE, KEY_BACKSPACE = 32, 259  # GLFW key codes
+
+
+def make_policy(env: Any, model: Path | None, period: float, amplitude: float) -> Any:
+    """The trained policy in ``model``, else the env's baseline: the steering controller
+    on a heading or waypoint task, the paper's drive otherwise."""
+    if model is not None:
+        from agents.loading import load_policy
+
+        return load_policy(model, env)
+    from duck_env.tasks import HoldHeading, ReachWaypoint
+
+    if isinstance(env.unwrapped.task, (HoldHeading, ReachWaypoint)):
+        from agents.steering import HeadingController
+
+        return HeadingController(env, period_s=period, amplitude_deg=amplitude)
+    from agents.sinusoidal import SinusoidalPolicy
+
+    return SinusoidalPolicy(env, amplitude_deg=amplitude, period_s=period)
+
+
+def _arrow(scene: mujoco.MjvScene, start: np.ndarray, force: np.ndarray,
+           rgba: tuple[float, float, float, float]) -> None:
+    """Add an arrow for ``force`` (N, world) at ``start`` (m) to the user scene."""
+    if scene.ngeom >= scene.maxgeom or not np.isfinite(force).all():
+        return
+    end = start + ARROW_SCALE * force
+    if np.linalg.norm(end - start) < 1e-4:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
+                        np.zeros(9), np.asarray(rgba, dtype=np.float32))
+    mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, 0.006, start, end)
+    scene.ngeom += 1
+
+
+def draw_forces(scene: mujoco.MjvScene, env: Any, info: dict[str, Any]) -> None:
+    """Fin-pair thrust at each shaft's tip and hull drag at the hull, along the hull axis."""
+    base = env.unwrapped
+    data, index = base.data, base.sim.index
+    scene.ngeom = 0
+    axis = data.xmat[index.hull_body].reshape(3, 3)[:, 0]
+    thrust = info.get("fin_thrust", info.get("fin_force", np.zeros(2)))
+    for side, body in enumerate(index.fin_a_bodies):
+        _arrow(scene, data.xpos[body].copy(), float(thrust[side]) * axis, (0.1, 0.8, 0.2, 1.0))
+    _arrow(scene, data.xpos[index.hull_body].copy(), float(info["hull_drag"]) * axis,
+           (0.9, 0.2, 0.1, 1.0))
+
+
+def info_text(info: dict[str, Any], paused: bool) -> str:
+    """The overlay's text of one step's info."""
+    angle = np.degrees
+    lines = [
+        f"t = {info['time']:.2f} s" + ("  (paused)" if paused else ""),
+        f"x = {info['x_position']:.3f} m   y = {info['y_position']:.3f} m",
+        f"speed {info['x_velocity']:.3f} m/s",
+        "shaft {:.0f} / {:.0f} deg".format(*angle(info["shaft_angle"])),
+        "fin {:.0f} / {:.0f} deg".format(*angle(info["fin_angle"])),
+        "power {:.2f} / {:.2f} W".format(*info["power"]),
+    ]
+    for key in ("heading_error", "distance_to_target"):
+        if key in info:
+            value = angle(info[key]) if key == "heading_error" else info[key]
+            lines.append(f"{key.replace('_', ' ')} {value:.2f}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="duck-view", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env-id", default=duck_env.ENV_ID, choices=duck_env.ENV_IDS)
+    parser.add_argument("--model", type=Path, default=None, help="a trained policy folder")
+    parser.add_argument("--period", type=float, default=1.0, help="baseline t0 (s)")
+    parser.add_argument("--amplitude", type=float, default=60.0, help="baseline S0 (degrees)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
+    parser.add_argument("--frames", type=int, default=None, help="stop after this many steps")
+    parser.add_argument("--ui", action="store_true", help="show the viewer's side panels")
+    args = parser.parse_args(argv)
+    if os.environ.get("MUJOCO_GL", "glfw") != "glfw":
+        parser.error(f"the viewer opens a GLFW window, but MUJOCO_GL={os.environ['MUJOCO_GL']}; "
+                     "unset it (or set MUJOCO_GL=glfw)")
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        parser.error("the viewer needs a display (DISPLAY is unset); run under xvfb-run or "
+                     "record a video instead (scripts/record_video.py)")
+    import mujoco.viewer
+
+    env = duck_env.make(args.env_id)
+    policy = make_policy(env, args.model, args.period, args.amplitude)
+    state = {"paused": False, "reset": False}
+
+    def on_key(key: int) -> None:
+        if key == KEY_SPACE:
+            state["paused"] = not state["paused"]
+        elif key == KEY_BACKSPACE:
+            state["reset"] = True
+
+    seed = args.seed
+    obs, info = env.reset(seed=seed)
+    clock, frames = None, 0
+    base = env.unwrapped
+    with mujoco.viewer.launch_passive(base.model, base.data, key_callback=on_key,
+                                      show_left_ui=args.ui, show_right_ui=args.ui) as viewer:
+        with viewer.lock():  # follow the hull
+            viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            viewer.cam.trackbodyid = base.sim.index.hull_body
+            viewer.cam.distance, viewer.cam.elevation, viewer.cam.azimuth = 0.9, -15.0, 140.0
+        print(f"duck-view: {args.env_id}, {type(policy).__name__}; space pauses, "
+              f"backspace resets", flush=True)
+        wall_start, simulated = time.perf_counter(), 0.0
+        while viewer.is_running() and (args.frames is None or frames < args.frames):
+            if state["reset"]:
+                seed, state["reset"], clock = seed + 1, False, None
+                obs, info = env.reset(seed=seed)
+            # step until the simulated time catches up with the wall clock (× speed), then
+            # draw once: a slow (software) renderer then drops frames, not simulated time
+            behind = (time.perf_counter() - wall_start) * args.speed - simulated
+            for _ in range(max(1, min(int(behind / base.dt), 50))):
+                if state["paused"] or (args.frames is not None and frames >= args.frames):
+                    break
+                action, clock = policy.predict(obs, clock)
+                obs, _, terminated, truncated, info = env.step(action)
+                frames += 1
+                simulated += base.dt
+                if terminated or truncated:
+                    seed, clock = seed + 1, None
+                    obs, _ = env.reset(seed=seed)
+            if state["paused"]:
+                wall_start = time.perf_counter() - simulated / args.speed
+            with viewer.lock():
+                draw_forces(viewer.user_scn, env, info)
+            viewer.set_texts((None, None, info_text(info, state["paused"]), None))
+            viewer.sync()
+            ahead = simulated / args.speed - (time.perf_counter() - wall_start)
+            if ahead > 0:
+                time.sleep(ahead)
+    # close() only asks the viewer's thread to stop; GLFW must not be torn down (at exit,
+    # from this thread) while it still renders
+    for thread in threading.enumerate():  # (a daemon thread, named after its target)
+        if "_launch_internal" in thread.name:
+            thread.join(timeout=10.0)
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
