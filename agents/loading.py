@@ -72,7 +72,8 @@ def _locate(path: Path) -> tuple[Path, Path | None, Path | None]:
         if not model.exists():
             raise FileNotFoundError(f"no model at {path}")
         folder = model.parent
-    candidates = [folder / VECNORM_FILE]
+    # duck-train's layout, then rl-baselines3-zoo's (<run>/<env name>/vecnormalize.pkl)
+    candidates = [folder / VECNORM_FILE, folder / model.stem / VECNORM_FILE]
     # A CheckpointCallback pair: rl_model_1000_steps.zip + rl_model_vecnormalize_1000_steps.pkl
     if model.name.startswith("rl_model_"):
         candidates.insert(0, folder / model.name.replace("rl_model_", "rl_model_vecnormalize_")
@@ -97,6 +98,31 @@ def _warn_pickle(model_path: Path) -> None:
     warnings.warn(f"loading {model_path} unpickles it, which runs any code it holds: load only "
                   "models you trust (folders in the safe format load without unpickling: "
                   "agents.safe_policy)", UserWarning, stacklevel=3)
+
+
+class _ZooLoader(yaml.SafeLoader):
+    """Safe YAML loader that reads rl-baselines3-zoo's ``config.yml`` (an OrderedDict
+    dumped with a Python tag) as a plain dict, constructing nothing else."""
+
+
+_ZooLoader.add_constructor(
+    "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+    lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True))
+    if node.value else {})
+
+
+def _trained_normalized(model_path: Path, config: dict) -> bool:
+    """The run normalized observations (duck-train's config.yaml, or the zoo's
+    ``<run>/<env name>/config.yml``), so its policy needs the statistics."""
+    normalize = (config or {}).get("normalize")
+    if isinstance(normalize, dict) and (normalize.get("norm_obs") or normalize.get("norm_reward")):
+        return True
+    zoo_config = model_path.parent / model_path.stem / "config.yml"
+    if zoo_config.exists():
+        zoo = yaml.load(zoo_config.read_text(), Loader=_ZooLoader) or {}
+        value = zoo.get("normalize", False)
+        return bool(value) and str(value).lower() not in ("false", "none")
+    return False
 
 
 def _warn_if_other_env(path: Any, config: dict, env: Any) -> None:
@@ -170,6 +196,12 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
     if model is None:
         raise ValueError(f"{model_path}: not a PPO or SAC model ({error})")
     vecnormalize = None
+    if vecnorm_path is None and _trained_normalized(model_path, config):
+        raise FileNotFoundError(
+            f"{model_path} was trained with VecNormalize but its statistics are not beside "
+            f"it (looked for {VECNORM_FILE} in {model_path.parent} and in "
+            f"{model_path.parent / model_path.stem}); without them it acts on unnormalized "
+            "observations and its results mean nothing")
     if vecnorm_path is not None:
         with open(vecnorm_path, "rb") as handle:
             vecnormalize = pickle.load(handle)

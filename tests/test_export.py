@@ -17,8 +17,8 @@ SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "export_mjcf.py"
 
 def test_exported_mjcf_is_the_same_mechanism_and_says_it_has_no_water(tmp_path):
     """Export contract: the MJCF compiles in plain MuJoCo to the same bodies, joints,
-    actuators, masses and joint ranges as duck_env's model (to MJCF's 6 digits), and carries a note that the
-    water (drag, added mass, buoyancy) is not in it."""
+    actuators, masses and joint ranges as duck_env's model (to MJCF's 6 digits), and
+    carries a note that the water (drag, added mass, buoyancy) is not in it."""
     out = tmp_path / "duck.xml"
     subprocess.run([sys.executable, str(SCRIPT), "--out", str(out)], check=True,
                    capture_output=True)
