@@ -60,7 +60,7 @@ def test_task_native_vector_env_matches_single_envs(env_id):
 def test_heading_observation_and_reward_follow_the_heading_error():
     """Geometry: the observed (sin e, cos e) is the wrapped difference of the commanded
     heading and the hull's (from its rotation matrix); the heading term is
-    w (cos e − 1), the forward term the velocity along the commanded heading."""
+    −w |e| / π, the forward term the velocity along the commanded heading."""
     env = gym.make(HEADING)
     task = env.unwrapped.task
     rng = np.random.default_rng(0)
@@ -73,7 +73,7 @@ def test_heading_observation_and_reward_follow_the_heading_error():
         error = wrap_angle(task.target - hull_heading(out, index))[0]
         assert info["heading_error"] == pytest.approx(error, abs=1e-12)
         assert obs[18:] == pytest.approx([math.sin(error), math.cos(error)], abs=1e-12)
-        assert info["reward_heading"] == pytest.approx(0.5 * (math.cos(error) - 1.0))
+        assert info["reward_heading"] == pytest.approx(-abs(error) / math.pi)
         psi = task.target[0]
         along = info["x_velocity"] * math.cos(psi) + info["y_velocity"] * math.sin(psi)
         assert info["reward_forward"] == pytest.approx(along, rel=1e-12, abs=1e-15)

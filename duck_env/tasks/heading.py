@@ -15,16 +15,18 @@ class HoldHeading(Task):
     """Reach and hold a heading ψ_c drawn per episode, uniform in ±``heading_range`` rad
     (ψ is the hull's forward axis in the horizontal plane, from world x towards y).
 
-    ``reward = heading_weight × (cos e − 1) + forward_reward_weight × v·(cos ψ_c, sin ψ_c)
+    ``reward = −heading_weight × |e| / π + forward_reward_weight × v·(cos ψ_c, sin ψ_c)
     − ctrl_cost_weight × Σ action²``, e = ψ_c − ψ wrapped to [−π, π), v the hull's
     horizontal velocity over the step (m/s): holding the heading costs nothing, facing
-    away costs 2 × heading_weight per step, and swimming along ψ_c pays. Terms:
+    away costs heading_weight per step, and swimming along ψ_c pays. The penalty is linear
+    in |e| (not 1 − cos e, flat near 0) so that holding within a few degrees is worth
+    more than swimming fast a little off course. Terms:
     ``reward_heading`` (≤ 0), ``reward_forward``, ``reward_ctrl`` (≤ 0). The observation
     gains (sin e, cos e); ``info`` has ``heading_error`` (rad) and, at reset,
     ``target_heading`` (rad).
     """
 
-    heading_weight: float = 0.5
+    heading_weight: float = 1.0
     forward_reward_weight: float = 1.0
     ctrl_cost_weight: float = 1e-3
     heading_range: float = math.pi
@@ -59,7 +61,7 @@ class HoldHeading(Task):
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         error = self.heading_error(step.outputs, step.index)
-        heading = self.heading_weight * (np.cos(error) - 1.0)
+        heading = -self.heading_weight * np.abs(error) / np.pi
         y_velocity = np.zeros_like(step.x_velocity) if step.y_velocity is None \
             else step.y_velocity
         along = step.x_velocity * np.cos(self.target) + y_velocity * np.sin(self.target)
