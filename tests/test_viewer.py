@@ -74,3 +74,27 @@ def test_duck_view_without_a_display_says_how_to_get_one(monkeypatch):
     result = subprocess.run([sys.executable, "-m", "agents.viewer", "--frames", "1"], env=env,
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "xvfb-run" in result.stderr
+
+
+def test_gymnasium_check_env_with_its_render_check_on_a_display(tmp_path):
+    """Client contract: Gymnasium's env checker with its render check, which makes the env
+    in every render mode (``human`` opens a window), passes on DuckSwim-v1 on an X
+    display (Xvfb; MuJoCo on GLFW)."""
+    display = f":{190 + os.getpid() % 100}"
+    server = subprocess.Popen(["Xvfb", display, "-screen", "0", "640x480x24"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        code = ("import gymnasium as gym, duck_env\n"
+                "from gymnasium.utils.env_checker import check_env\n"
+                "env = gym.make('duck_env/DuckSwim-v1', render_mode='rgb_array', width=96, "
+                "height=96)\n"
+                "check_env(env.unwrapped)\n"
+                "print('checked')\n")
+        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                timeout=300,
+                                env={**os.environ, "DISPLAY": display, "MUJOCO_GL": "glfw"})
+        assert result.returncode == 0 and "checked" in result.stdout, result.stderr[-3000:]
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
