@@ -320,3 +320,21 @@ def test_init_from_a_forward_gait_on_a_task_with_more_inputs_starts_as_that_gait
     normalized = venv.normalize_obs(np.concatenate([obs, extra], axis=1))
     actions, _ = model.predict(normalized, deterministic=True)
     np.testing.assert_allclose(actions, expected, atol=1e-6)
+
+
+def test_a_clone_of_the_steering_baseline_acts_as_it_does(tmp_path):
+    """Behaviour cloning contract: a PPO policy fitted to the steering baseline's actions
+    on DuckHeading-v1 reproduces them on the states it was fitted on (mean error < 0.05
+    of the action range) and is written as a policy folder that loads (safe format)."""
+    from agents.cloning import clone, rollout_dataset
+    from agents.steering import HeadingController
+
+    folder = clone("duck_env/DuckHeading-v1", tmp_path / "clone", steps=6000, num_envs=4,
+                   epochs=10)
+    env = gym.make("duck_env/DuckHeading-v1")
+    policy = load_policy(folder, env)
+    observations, actions, _ = rollout_dataset("duck_env/DuckHeading-v1", HeadingController,
+                                               2000, 4, 0.99, seed=0)
+    predicted, _ = policy.predict(observations)
+    assert np.abs(predicted - actions).mean() < 0.05
+    assert (folder / "policy.pt").exists() and policy.vecnormalize is not None

@@ -1,0 +1,121 @@
+"""Behaviour cloning: an SB3 PPO policy that starts as a baseline controller does.
+
+PPO from scratch on DuckHeading-v1 and DuckWaypoint-v1 learns to swim but not to steer
+well in 1 M steps; starting it from a clone of the steering baseline
+(:class:`agents.steering.HeadingController`) lets it improve on a policy that already
+steers. :func:`clone` rolls the baseline out on the native vector env, fits the PPO
+policy's action mean to the baseline's actions and its value function to the discounted
+returns (least squares, Adam), and writes a policy folder (``duck-train`` layout, safe
+format included) that ``duck-train --init-from`` continues.
+
+The baseline keeps a clock (the phase of its sinusoid); the clone acts on the observation
+alone, which holds the shafts' angle and rate, i.e. the stroke's phase.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def rollout_dataset(env_id: str, policy_factory, steps: int, num_envs: int, gamma: float,
+                    seed: int = 0, env_kwargs: dict | None = None):
+    """``steps`` env steps (all sub-envs) of the policy ``policy_factory(venv)`` makes:
+    raw observations (n, obs_dim), its actions (n, 2) clipped to [-1, 1], and the
+    discounted returns (n,) of the rewards that followed (episodes cut by a time limit
+    bootstrap nothing: a small bias at their ends)."""
+    from tqdm import tqdm
+
+    from agents.native_vec_env import DuckSwimSB3VecEnv
+
+    venv = DuckSwimSB3VecEnv(num_envs, env_id=env_id, **(env_kwargs or {}))
+    venv.seed(seed)
+    policy = policy_factory(venv)
+    obs = venv.reset()
+    clock, start = None, np.ones(num_envs, dtype=bool)
+    observations, actions, rewards, dones = [], [], [], []
+    for _ in tqdm(range(-(-steps // num_envs)), desc="baseline rollouts", unit="step",
+                  mininterval=5.0):
+        action, clock = policy.predict(obs, clock, start)
+        action = np.clip(action, -1.0, 1.0)
+        observations.append(obs.copy())
+        actions.append(action)
+        obs, reward, done, _ = venv.step(action)
+        rewards.append(reward)
+        dones.append(done)
+        start = done
+    venv.close()
+    rewards_arr, dones_arr = np.array(rewards), np.array(dones)
+    returns = np.zeros_like(rewards_arr)
+    running = np.zeros(num_envs)
+    for t in range(len(rewards_arr) - 1, -1, -1):
+        running = rewards_arr[t] + gamma * running * (1.0 - dones_arr[t])
+        returns[t] = running
+    return (np.concatenate(observations), np.concatenate(actions),
+            returns.reshape(-1).astype(np.float64))
+
+
+def clone(env_id: str, out: str | Path, *, steps: int = 200_000, num_envs: int = 16,
+          epochs: int = 30, gamma: float = 0.99, log_std: float = -1.0, seed: int = 0,
+          config: dict[str, Any] | None = None) -> Path:
+    """Clone the steering baseline on ``env_id`` into a PPO policy folder ``out``.
+
+    Args:
+        env_id: DuckHeading-v1 or DuckWaypoint-v1.
+        out: the policy folder to write (``model.zip``, ``vecnormalize.pkl``,
+            ``config.yaml`` and the safe format).
+        steps: env steps of baseline rollouts.
+        num_envs: vehicles of the native vector env the rollouts run on.
+        epochs: passes over the data.
+        gamma: discount of the value targets (use the PPO run's).
+        log_std: the clone's initial log standard deviation of its actions.
+        seed: seed of the rollouts and of the network.
+        config: the ``duck-train`` config to store beside it (default: PPO's defaults
+            on ``env_id``).
+    """
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.run_files import save_policy_dir
+    from agents.steering import HeadingController
+    from agents.training import algo_kwargs, resolve_config
+
+    observations, actions, returns = rollout_dataset(
+        env_id, HeadingController, steps, num_envs, gamma, seed)
+    config = config or resolve_config("ppo", overrides={"env_id": env_id, "seed": seed})
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id)]),
+                        **{**config["normalize"], "gamma": gamma})
+    venv.obs_rms.update(observations)
+    venv.ret_rms.update(returns)
+    model = PPO(env=venv, seed=seed, device="cpu", **algo_kwargs(config))
+    policy = model.policy
+    with torch.no_grad():
+        policy.log_std.fill_(log_std)
+    x = torch.as_tensor(venv.normalize_obs(observations), dtype=torch.float32)
+    y = torch.as_tensor(actions, dtype=torch.float32)
+    # the value function learns the returns as PPO sees them (reward normalization)
+    v = torch.as_tensor(returns / np.sqrt(venv.ret_rms.var + venv.epsilon), dtype=torch.float32)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    generator = torch.Generator().manual_seed(seed)
+    for _ in range(epochs):
+        order = torch.randperm(len(x), generator=generator)
+        for batch in order.split(512):
+            features = policy.extract_features(x[batch])
+            latent_pi, latent_vf = policy.mlp_extractor(features)
+            mean = policy.action_net(latent_pi)
+            value = policy.value_net(latent_vf).squeeze(-1)
+            loss = ((mean - y[batch]) ** 2).mean() + 0.5 * ((value - v[batch]) ** 2).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+    with torch.no_grad():
+        features = policy.extract_features(x)
+        latent_pi, _ = policy.mlp_extractor(features)
+        error = (policy.action_net(latent_pi).clamp(-1, 1) - y).abs().mean().item()
+    print(f"cloned {len(x)} baseline steps: mean |action error| {error:.3f}")
+    save_policy_dir(model, Path(out), config)
+    return Path(out)

@@ -1,0 +1,43 @@
+"""Clone the steering baseline into a PPO policy folder, for ``duck-train --init-from``.
+
+    python scripts/clone_baseline.py --env-id duck_env/DuckHeading-v1 --steps 100000 \
+        --out runs/clones/heading
+    duck-train --env-id duck_env/DuckHeading-v1 --init-from runs/clones/heading \
+        --hp gamma=0.99 --hp gae_lambda=0.95
+
+(:func:`agents.cloning.clone`: baseline rollouts on the native vector env, the PPO
+policy's action mean fitted to the baseline's actions and its value function to the
+discounted returns.) The committed task gaits were made this way: 100,000 steps for
+DuckHeading-v1 and 150,000 for DuckWaypoint-v1, 15 epochs, seed 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import duck_env
+from agents.cloning import clone
+from agents.training import resolve_config
+
+
+def main(argv: list[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env-id", default=duck_env.HEADING_ENV_ID,
+                        choices=(duck_env.HEADING_ENV_ID, duck_env.WAYPOINT_ENV_ID))
+    parser.add_argument("--steps", type=int, default=100_000, help="baseline env steps")
+    parser.add_argument("--epochs", type=int, default=15)
+    parser.add_argument("--gamma", type=float, default=0.99, help="as the PPO run's")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    config = resolve_config("ppo", overrides={
+        "env_id": args.env_id, "seed": args.seed,
+        "hyperparams": {"gamma": args.gamma, "gae_lambda": 0.95}})
+    return clone(args.env_id, args.out, steps=args.steps, epochs=args.epochs,
+                 gamma=args.gamma, seed=args.seed, config=config)
+
+
+if __name__ == "__main__":
+    main()
