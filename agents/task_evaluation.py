@@ -152,7 +152,9 @@ def compare(env_id: str, models: list[str], episodes: int = 20, out: str | Path 
                                                         else {})})
     heading = isinstance(env.unwrapped.task, HoldHeading)
     policies = {"steering baseline (paper's drive, t0 = 1 s)": HeadingController(env)}
-    names = names or [f"PPO ({Path(folder).name})" for folder in models]
+    names = names or [f"PPO ({_label(Path(folder))})" for folder in models]
+    if len(set(names)) != len(names):
+        raise ValueError(f"two policies share a name: {names}")
     for name, folder in zip(names, models, strict=True):
         policies[name] = load_policy(folder, env)
     results, drawn = {}, {}
@@ -175,3 +177,9 @@ def compare(env_id: str, models: list[str], episodes: int = 20, out: str | Path 
         plot_paths(drawn, env, out / "paths.png", env_id.split("/")[-1])
     env.close()
     return report
+
+
+def _label(folder: Path) -> str:
+    """A policy folder's name for tables: ``run/best`` for a run's best/ or final/."""
+    return f"{folder.parent.name}/{folder.name}" if folder.name in ("best", "final") \
+        else folder.name
