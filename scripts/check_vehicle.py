@@ -27,6 +27,7 @@ import dataclasses
 from tqdm import tqdm
 
 import duck_env
+from agents.convergence import trained_env
 from agents.limits import HARSH_DRIVES, run_limits
 from agents.loading import load_policy
 from agents.paper import run_metrics, run_prescribed, run_torque
@@ -61,6 +62,12 @@ def at_timestep(timestep: float | None) -> DuckConfig:
     return dataclasses.replace(cfg, timestep=timestep, stops=stops)
 
 
+def trained_on(drive: str) -> str:
+    """The env ``drive`` runs on: a policy folder's own (a heading or waypoint gait on its
+    task), DuckSwim-v1 for the harsh drives."""
+    return duck_env.ENV_ID if drive in HARSH_DRIVES else trained_env(drive)
+
+
 def limits_table(models: list[str], config: DuckConfig | None = None) -> str:
     rows = ["| drive | fin below buffer (°) | fin past bar (°) | shaft past stop (°) | "
             "fin into hull (mm) | shaft on its stop | max shaft-stop torque (N·m) | "
@@ -69,7 +76,7 @@ def limits_table(models: list[str], config: DuckConfig | None = None) -> str:
     drives = [(name, name) for name in HARSH_DRIVES] + [(m, m) for m in models]
     limit = None
     for label, drive in tqdm(drives, desc="limits", unit="run"):
-        env = duck_env.make(duck_env.ENV_ID, reset_noise_scale=0.0, config=config)
+        env = duck_env.make(trained_on(drive), reset_noise_scale=0.0, config=config)
         policy = drive if drive in HARSH_DRIVES else load_policy(drive, env)
         lim = run_limits(env, policy)
         env.close()

@@ -44,7 +44,8 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"the {CONTROL_STEP}-s control step is not a multiple of {h}")
         config = dataclasses.replace(base, timestep=h)
         distance[label, kind, h] = distance_at(kind, what, config, args.seconds)
-    print("\n| run | timestep (s) | 30-s distance (m) | change from 2× step |\n|---|---|---|---|")
+    print("\n| run | timestep (s) | 30-s distance (m)* | change from 2× step |\n"
+          "|---|---|---|---|")
     for kind, label, _ in runs:
         previous = None
         for h in args.timesteps:
@@ -52,6 +53,8 @@ def main(argv: list[str] | None = None) -> None:
             change = "" if previous is None else f"{100 * (d / previous - 1):+.2f}%"
             print(f"| {kind} {label} | {h:g} | {d:.4f} | {change} |")
             previous = d
+    print("\n* a heading gait's row: its horizontal displacement (m) in 30 s on its task; a "
+          "waypoint gait's: its time to the target (s)")
 
 
 if __name__ == "__main__":
