@@ -144,20 +144,34 @@ def default_config(algo: str = "ppo") -> dict[str, Any]:
     return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
 
 
+# Per-env defaults over the algorithm's. The tasks' rewards are dense and their episodes
+# long (a heading error costs every step), so a 2-s horizon (gamma 0.99) learns in 1 M
+# steps where the forward task's 0.9999 did not (docs/tasks.md).
+ENV_DEFAULTS: dict[str, dict[str, Any]] = {
+    duck_env.HEADING_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
+    duck_env.WAYPOINT_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
+}
+
+
 def resolve_config(
     algo: str | None = None,
     yaml_path: str | os.PathLike | None = None,
     overrides: dict[str, Any] | None = None,
     assignments: list[str] | None = None,
 ) -> dict[str, Any]:
-    """Defaults of the algorithm < YAML file < ``overrides`` (nested dict) < ``a.b=v``."""
+    """Defaults of the algorithm < the env's (:data:`ENV_DEFAULTS`) < YAML file <
+    ``overrides`` (nested dict) < ``a.b=v``."""
     file_cfg: dict[str, Any] = {}
     if yaml_path is not None:
         file_cfg = yaml.safe_load(Path(yaml_path).read_text()) or {}
         if not isinstance(file_cfg, dict):
             raise ValueError(f"{yaml_path}: expected a mapping at the top level")
     chosen = algo or file_cfg.get("algo") or "ppo"
-    config = _merge(default_config(chosen), file_cfg)
+    config = default_config(chosen)
+    # the env's own defaults (as the zoo keeps hyperparameters per env), below the file's
+    env_id = (overrides or {}).get("env_id") or file_cfg.get("env_id") or config["env_id"]
+    config = _merge(config, ENV_DEFAULTS.get(env_id, {}))
+    config = _merge(config, file_cfg)
     config["algo"] = chosen.lower()
     config = _merge(config, overrides or {})
     for text in assignments or []:

@@ -338,3 +338,14 @@ def test_a_clone_of_the_steering_baseline_acts_as_it_does(tmp_path):
     predicted, _ = policy.predict(observations)
     assert np.abs(predicted - actions).mean() < 0.05
     assert (folder / "policy.pt").exists() and policy.vecnormalize is not None
+
+
+def test_task_envs_get_their_own_hyperparameter_defaults():
+    """Config precedence: a task env's defaults (gamma 0.99, gae_lambda 0.95) sit above the
+    algorithm's and below every explicit setting."""
+    heading = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"})
+    assert (heading["hyperparams"]["gamma"], heading["hyperparams"]["gae_lambda"]) == (0.99, 0.95)
+    assert resolve_config("ppo")["hyperparams"]["gamma"] == 0.9999
+    explicit = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"},
+                              assignments=["hyperparams.gamma=0.999"])
+    assert explicit["hyperparams"]["gamma"] == 0.999
