@@ -90,9 +90,9 @@ def _coerce_fields(owner: str, cfg: object) -> None:
 MAX_MAGNITUDE = 1e6
 
 
-# Smallest part a vehicle of this kind is built from: 1 mm, 0.1 g (MuJoCo refuses bodies
+# Smallest part a vehicle of this kind is built from: 1 mm, 1 mg (MuJoCo refuses bodies
 # whose inertia underflows, and such parts are not a vehicle).
-MIN_SIZE, MIN_MASS = 1e-3, 1e-4
+MIN_SIZE, MIN_MASS = 1e-3, 1e-6
 
 
 def _check_parts(owner: str, cfg: object, sizes: tuple[str, ...], masses: tuple[str, ...]):
