@@ -199,3 +199,26 @@ def test_bad_task_settings_name_the_field():
         ReachWaypoint(distance_range=(3.0, 1.0))
     with pytest.raises(ValueError, match="HeadingController steers on"):
         HeadingController(gym.make(duck_env.ENV_ID))
+
+
+def test_committed_heading_gait_reproduces_its_reported_runs():
+    """The committed DuckHeading-v1 gait: seeded episodes reproduce the time to within 10°
+    and the path its evaluation reports (same code, same seed: to 1e-6), and the claim
+    holds on them: it reaches and holds the heading sooner than the steering baseline."""
+    import json
+    from pathlib import Path
+
+    from agents import load_policy
+
+    folder = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckheading_v1"
+    reported = json.loads((folder / "eval" / "results.json").read_text())["policies"]
+    gait_runs = reported["PPO (best)"]["runs"]
+    baseline_runs = reported["steering baseline (paper's drive, t0 = 1 s)"]["runs"]
+    env = gym.make(HEADING)
+    policy = load_policy(folder, env)
+    for seed in (0, 1):
+        run, _ = task_rollout(env, policy, seed)
+        assert run.success and gait_runs[seed]["success"]
+        assert run.time_to_goal == pytest.approx(gait_runs[seed]["time_to_goal"], rel=1e-6)
+        assert run.path_length == pytest.approx(gait_runs[seed]["path_length"], rel=1e-6)
+        assert run.time_to_goal < baseline_runs[seed]["time_to_goal"]
