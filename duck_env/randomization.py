@@ -9,9 +9,11 @@ its own draw and seeded runs stay reproducible. The draws are reported in the re
 
 The default ranges (``Randomization()``, or ``randomize=True``):
 
-* water density 995-1030 kg/m³: fresh water at 30 °C to sea water (the vehicle is
-  ballasted for ``DuckConfig.rho``, so it then floats up or sinks slowly, as a real one
-  does until it is trimmed);
+* water density 996-1000 kg/m³: fresh water from 28 °C to 4 °C, the vehicle trimmed
+  (ballasted neutral) for ``DuckConfig.rho`` = 1000; in the lighter water it sinks slowly,
+  as a real one does. (A first default of 995-1030, sea water included, put up to 1.8 N
+  of net buoyancy on a vehicle whose thrust is ~0.5 N: no vehicle is deployed that far
+  out of trim; set the range to sea water with ``rho=1025`` to randomize there.)
 * current up to 0.05 m/s in any horizontal direction: a quarter of the paper's drive's
   speed (0.19 m/s at t0 = 1 s) - a tank or a calm harbour;
 * drag and added-mass coefficients × 0.8-1.25: the spread of the published values for
@@ -41,7 +43,7 @@ class Randomization:
     allowed bounds.
     """
 
-    water_density: tuple[float, float] = (995.0, 1030.0)  # kg/m³
+    water_density: tuple[float, float] = (996.0, 1000.0)  # kg/m³
     current_speed: tuple[float, float] = (0.0, 0.05)  # m/s, horizontal, uniform heading
     drag_scale: tuple[float, float] = (0.8, 1.25)
     added_mass_scale: tuple[float, float] = (0.8, 1.25)
