@@ -91,6 +91,14 @@ def check_current(value, label: str) -> tuple[float, float, float]:
     return components  # type: ignore[return-value]
 
 
+def with_horizontal_current(current: tuple[float, float, float], speed: float,
+                            heading: float) -> tuple[float, float, float]:
+    """``current`` (m/s) plus one of ``speed`` (m/s) flowing towards ``heading`` (rad, from
+    world x towards y) in the horizontal plane."""
+    return (current[0] + speed * math.cos(heading), current[1] + speed * math.sin(heading),
+            current[2])
+
+
 def default_rows(num_sims: int, current=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Channel rows (num_sims, :data:`NUM_PARAMETERS`) of nominal vehicles in ``current``."""
     return np.tile(SimParameters(current=current).row(), (num_sims, 1))

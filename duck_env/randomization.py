@@ -32,7 +32,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from duck_env.parameters import MAX_CURRENT, SimParameters
+from duck_env.parameters import MAX_CURRENT, SimParameters, with_horizontal_current
 
 
 @dataclass(frozen=True)
@@ -91,9 +91,8 @@ class Randomization:
         density = rng.uniform(*self.water_density)
         speed = rng.uniform(*self.current_speed)
         heading = rng.uniform(-math.pi, math.pi)
-        current = (base.current[0] + speed * math.cos(heading),
-                   base.current[1] + speed * math.sin(heading), base.current[2])
-        return SimParameters(current=current, density_ratio=density / nominal_density,
+        return SimParameters(current=with_horizontal_current(base.current, speed, heading),
+                             density_ratio=density / nominal_density,
                              drag_scale=rng.uniform(*self.drag_scale),
                              added_mass_scale=rng.uniform(*self.added_mass_scale),
                              supply_voltage=rng.uniform(*self.supply_voltage))

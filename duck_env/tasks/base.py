@@ -115,6 +115,12 @@ def check_finite(name: str, value: float, low: float = -math.inf) -> float:
     return float(value)
 
 
+def control_cost(actions: np.ndarray, weight: float) -> np.ndarray:
+    """``weight × Σ action²`` (n,) of actions (n, 2): every task's control cost."""
+    actions = np.asarray(actions)
+    return weight * (actions * actions).sum(axis=-1)
+
+
 def hull_heading(outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
     """Heading ψ (n,) (rad, in (−π, π]) of each hull: the angle of its forward axis
     projected on the horizontal plane, from world x towards world y."""

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from duck_env.tasks.base import StepResult, Task, check_finite
+from duck_env.tasks.base import StepResult, Task, check_finite, control_cost
 
 
 @dataclass(frozen=True)
@@ -35,8 +35,7 @@ class SwimForward(Task):
         """``(reward (n,), terms)`` of one control step; each term is (n,)."""
         # (ndarray methods rather than np.sum: a single env calls this every 20 ms)
         forward = self.forward_reward_weight * np.asarray(step.x_velocity, dtype=np.float64)
-        actions = np.asarray(step.actions)
-        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
+        ctrl_cost = control_cost(step.actions, self.ctrl_cost_weight)
         reward = forward - ctrl_cost
         terms = {"reward_forward": forward, "reward_ctrl": -ctrl_cost}
         if step.electrical_power is not None:

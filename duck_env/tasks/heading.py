@@ -7,7 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from duck_env.tasks.base import StepResult, Task, check_finite, hull_heading, wrap_angle
+from duck_env.tasks.base import (
+    StepResult,
+    Task,
+    check_finite,
+    control_cost,
+    hull_heading,
+    wrap_angle,
+)
 
 
 @dataclass(frozen=True)
@@ -66,8 +73,7 @@ class HoldHeading(Task):
             else step.y_velocity
         along = step.x_velocity * np.cos(self.target) + y_velocity * np.sin(self.target)
         forward = self.forward_reward_weight * along
-        actions = np.asarray(step.actions)
-        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
+        ctrl_cost = control_cost(step.actions, self.ctrl_cost_weight)
         reward = heading + forward - ctrl_cost
         return reward, {"reward_heading": heading, "reward_forward": forward,
                         "reward_ctrl": -ctrl_cost}

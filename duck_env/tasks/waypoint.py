@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from duck_env.parameters import SimParameters
-from duck_env.tasks.base import StepResult, Task, check_finite
+from duck_env.parameters import SimParameters, with_horizontal_current
+from duck_env.tasks.base import StepResult, Task, check_finite, control_cost
 
 MAX_TARGET_DISTANCE = 50.0  # m: bound of the observed target offset
 
@@ -63,9 +63,8 @@ class ReachWaypoint(Task):
     def draw_water(self, i: int, rng: np.random.Generator,
                    water: SimParameters) -> SimParameters:
         speed, heading = rng.uniform(*self.current_speed), rng.uniform(-math.pi, math.pi)
-        current = (water.current[0] + speed * math.cos(heading),
-                   water.current[1] + speed * math.sin(heading), water.current[2])
-        return dataclasses.replace(water, current=current)
+        return dataclasses.replace(
+            water, current=with_horizontal_current(water.current, speed, heading))
 
     def reset(self, i: int, rng: np.random.Generator) -> dict[str, float]:
         distance = rng.uniform(*self.distance_range)
@@ -95,8 +94,7 @@ class ReachWaypoint(Task):
         progress = self.progress_weight * (self.distance - distance) / dt
         self.distance[:] = distance
         arrival = self.arrival_bonus * (distance < self.arrival_radius)
-        actions = np.asarray(step.actions)
-        ctrl_cost = self.ctrl_cost_weight * (actions * actions).sum(axis=-1)
+        ctrl_cost = control_cost(step.actions, self.ctrl_cost_weight)
         reward = progress + arrival - ctrl_cost
         return reward, {"reward_progress": progress, "reward_arrival": arrival,
                         "reward_ctrl": -ctrl_cost}
