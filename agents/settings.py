@@ -14,14 +14,26 @@ from duck_env import DuckConfig
 
 
 def parse_assignment(text: str) -> tuple[list[str], Any]:
-    """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value)."""
+    """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value). A number in
+    exponent form without a dot (``3e-4``, a string to YAML 1.1) is a float."""
     if "=" not in text:
         raise ValueError(f"expected KEY=VALUE, got {text!r}")
     key, value = text.split("=", 1)
     path = [part for part in key.strip().split(".") if part]
     if not path:
         raise ValueError(f"empty key in {text!r}")
-    return path, yaml.safe_load(value) if value.strip() else None
+    return path, as_number(yaml.safe_load(value)) if value.strip() else None
+
+
+def as_number(value: Any) -> Any:
+    """``value``, or the float a string such as ``"3e-4"`` spells (PyYAML reads YAML 1.1,
+    where an exponent needs a dot: ``3.0e-4``)."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def set_path(config: dict, path: list[str], value: Any) -> None:

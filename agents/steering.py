@@ -65,11 +65,11 @@ class HeadingController(SinusoidalPolicy):
         self.bounds = math.radians(min_amplitude_deg), math.radians(max_amplitude_deg)
 
     def heading_error(self, observations: np.ndarray) -> np.ndarray:
-        """e (n,) (rad) from the task's last two observation entries."""
-        first, second = observations[:, -2], observations[:, -1]
-        if self.to_target:  # (forward, left) offset of the target
-            return np.arctan2(second, first)
-        return np.arctan2(first, second)  # (sin e, cos e)
+        """e (n,) (rad) from the task's (sin e, cos e) observation entries (on the waypoint
+        task, the bearing error; the distance follows them)."""
+        first = observations[:, -3 if self.to_target else -2]
+        second = observations[:, -2 if self.to_target else -1]
+        return np.arctan2(first, second)
 
     def amplitudes(self, observations: np.ndarray) -> np.ndarray:
         yaw_rate = observations[:, self._yaw_rate][:, 2]  # hull frame ≈ world z when level

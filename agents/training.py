@@ -67,7 +67,7 @@ from agents.safe_policy import (
     WEIGHTS_FILE,
     has_safe_files,
 )
-from agents.settings import build_env_kwargs, parse_assignment, set_path
+from agents.settings import as_number, build_env_kwargs, parse_assignment, set_path
 
 COMMON_DEFAULTS: dict[str, Any] = {
     "env_id": duck_env.ENV_ID,
@@ -265,7 +265,9 @@ def _algo_class(algo: str):
     return {"ppo": PPO, "sac": SAC}[algo]
 
 
-def _schedule(value: Any) -> Any:
+def learning_rate_schedule(value: Any) -> Any:
+    """A learning rate (number) or ``lin_<initial>`` (linear decay to 0) as SB3 takes it."""
+    value = as_number(value)  # a YAML file's 3e-4 arrives as a string
     if isinstance(value, str):
         match = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
         if not match:
@@ -282,7 +284,7 @@ def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
     kwargs = copy.deepcopy(config["hyperparams"])
     for key in ("learning_rate", "clip_range"):
         if key in kwargs:
-            kwargs[key] = _schedule(kwargs[key])
+            kwargs[key] = learning_rate_schedule(kwargs[key])
     policy_kwargs = kwargs.get("policy_kwargs")
     if isinstance(policy_kwargs, str):
         policy_kwargs = yaml.safe_load(policy_kwargs)

@@ -25,11 +25,12 @@ def test_task_envs_are_registered_with_their_tasks_and_pass_the_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    for env_id, task, seconds in ((HEADING, HoldHeading, 30.0), (WAYPOINT, ReachWaypoint, 60.0)):
+    for env_id, task, seconds, size in ((HEADING, HoldHeading, 30.0, 20),
+                                        (WAYPOINT, ReachWaypoint, 60.0, 21)):
         env = gym.make(f"duck_env:{env_id}")
         assert isinstance(env.unwrapped.task, task)
         assert env.unwrapped.episode_seconds == seconds
-        assert env.observation_space.shape == (20,)
+        assert env.observation_space.shape == (size,)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(gym.make(env_id), warn=False)
 
@@ -79,6 +80,32 @@ def test_heading_observation_and_reward_follow_the_heading_error():
         assert info["reward_forward"] == pytest.approx(along, rel=1e-12, abs=1e-15)
         assert reward == pytest.approx(info["reward_heading"] + info["reward_forward"]
                                        + info["reward_ctrl"])
+
+
+def test_waypoint_observation_is_the_bearing_error_and_the_distance():
+    """Geometry: the observed (sin e, cos e, d) has e the target's bearing from the hull
+    origin minus the hull's heading (wrapped) and d the horizontal distance, both from the
+    recorded pose; for a hull yawed to face the target, e = 0."""
+    env = gym.make(WAYPOINT)
+    task, base = env.unwrapped.task, env.unwrapped
+    rng = np.random.default_rng(1)
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        target = np.array([info["target_x"], info["target_y"]])
+        assert obs[20] == pytest.approx(np.hypot(*target), abs=1e-9)  # starts at the origin
+        for _ in range(40):
+            obs, _, _, _, info = env.step(rng.uniform(-1, 1, 2))
+        out, index = base.sim.stepper.outputs, base.sim.index
+        offset = target - out.xpos[0, index.hull_body, :2]
+        error = wrap_angle(math.atan2(offset[1], offset[0]) - hull_heading(out, index)[0])
+        assert obs[18:] == pytest.approx([math.sin(error), math.cos(error),
+                                          math.hypot(*offset)], abs=1e-12)
+        assert obs[20] == pytest.approx(info["distance_to_target"], abs=1e-12)
+    qpos = base.init_qpos
+    bearing = math.atan2(task.target[0, 1], task.target[0, 0])
+    qpos[3:7] = [math.cos(bearing / 2), 0.0, 0.0, math.sin(bearing / 2)]
+    base.set_state(qpos, base.init_qvel)
+    assert base._get_obs()[18:20] == pytest.approx([0.0, 1.0], abs=1e-12)
 
 
 def test_hull_heading_of_a_yawed_hull():

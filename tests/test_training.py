@@ -14,7 +14,12 @@ pytest.importorskip("stable_baselines3")
 from agents import load_policy  # noqa: E402
 from agents.evaluation import evaluate  # noqa: E402
 from agents.train_cli import run  # noqa: E402
-from agents.training import latest_checkpoint, read_eval_log, resolve_config  # noqa: E402
+from agents.training import (  # noqa: E402
+    latest_checkpoint,
+    learning_rate_schedule,
+    read_eval_log,
+    resolve_config,
+)
 
 ENV_ID = "duck_env:duck_env/DuckSwim-v0"
 # A few thousand steps on 2-s episodes: enough to exercise every callback.
@@ -36,6 +41,11 @@ def test_config_precedence(tmp_path):
     assert resolve_config("sac")["hyperparams"]["learning_starts"] == 10_000
     with pytest.raises(ValueError, match="unknown DuckConfig"):
         resolve_config(None, None, None, ["env_kwargs.config.bogus=1"])
+    # 3e-4 is a string to YAML 1.1 (PyYAML) but a number to the person who typed it
+    assert resolve_config("ppo", assignments=["hyperparams.learning_rate=3e-4"])[
+        "hyperparams"]["learning_rate"] == 3e-4
+    assert learning_rate_schedule("3e-4") == 3e-4
+    assert learning_rate_schedule("lin_1e-3")(0.5) == 5e-4
 
 
 @pytest.mark.parametrize(

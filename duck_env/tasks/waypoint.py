@@ -9,9 +9,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from duck_env.parameters import SimParameters, with_horizontal_current
-from duck_env.tasks.base import StepResult, Task, check_finite, control_cost
+from duck_env.tasks.base import (
+    StepResult,
+    Task,
+    check_finite,
+    control_cost,
+    hull_heading,
+    wrap_angle,
+)
 
-MAX_TARGET_DISTANCE = 50.0  # m: bound of the observed target offset
+MAX_TARGET_DISTANCE = 50.0  # m: bound of the observed distance to the target
 
 
 @dataclass(frozen=True)
@@ -24,7 +31,10 @@ class ReachWaypoint(Task):
     ``reward = progress_weight × (d_before − d_after) / dt + arrival_bonus × [arrived]
     − ctrl_cost_weight × Σ action²`` with d the horizontal distance to the target (m).
     Terms: ``reward_progress``, ``reward_arrival``, ``reward_ctrl`` (≤ 0). The observation
-    gains the target's offset in the hull frame (forward, left; m, each within ±50);
+    gains the bearing error e = (bearing of the target − ψ) as (sin e, cos e), ψ the hull's
+    heading as DuckHeading-v1 measures it, and the distance to the target (m, within 50):
+    the first two entries are DuckHeading-v1's with the target's bearing as the commanded
+    heading, so a heading gait starts this task where it left its own;
     ``info`` has ``distance_to_target`` (m) and, at reset, ``target_x``, ``target_y`` (m,
     world) and the current.
 
@@ -39,7 +49,7 @@ class ReachWaypoint(Task):
     arrival_bonus: float = 10.0
     ctrl_cost_weight: float = 1e-3
 
-    observation_size = 2
+    observation_size = 3
 
     def __post_init__(self) -> None:
         for name, low, high in (("distance_range", 0.0, MAX_TARGET_DISTANCE / 2),
@@ -77,16 +87,21 @@ class ReachWaypoint(Task):
         """Target minus hull origin (n, 2), world axes (m)."""
         return self.target - outputs.xpos[:, index.hull_body, :2]
 
-    def observation(self, outputs, index) -> np.ndarray:
+    def bearing_error(self, outputs, index) -> np.ndarray:
+        """e (n,) (rad, in [−π, π)): the target's bearing from the hull minus the hull's
+        heading."""
         offset = self._offset(outputs, index)
-        rotation = outputs.xmat[:, index.hull_body]  # columns: hull axes in world
-        forward = rotation[:, 0] * offset[:, 0] + rotation[:, 3] * offset[:, 1]
-        left = rotation[:, 1] * offset[:, 0] + rotation[:, 4] * offset[:, 1]
-        observed = np.stack([forward, left], axis=-1)
-        return np.clip(observed, -MAX_TARGET_DISTANCE, MAX_TARGET_DISTANCE)
+        bearing = np.arctan2(offset[:, 1], offset[:, 0])
+        return wrap_angle(bearing - hull_heading(outputs, index))
+
+    def observation(self, outputs, index) -> np.ndarray:
+        error = self.bearing_error(outputs, index)
+        distance = np.hypot(*self._offset(outputs, index).T)
+        return np.stack([np.sin(error), np.cos(error),
+                         np.minimum(distance, MAX_TARGET_DISTANCE)], axis=-1)
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.full(2, -MAX_TARGET_DISTANCE), np.full(2, MAX_TARGET_DISTANCE)
+        return np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, MAX_TARGET_DISTANCE])
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         distance = np.hypot(*self._offset(step.outputs, step.index).T)
