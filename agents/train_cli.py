@@ -15,6 +15,7 @@ defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Example
     duck-train --env-id duck_env/DuckSwim-v0           # the original v0 vehicle
     duck-train --resume runs/ppo_duckswim_v1_seed0_...  # continue a killed run
     duck-train --print-config > my.yaml; duck-train --config my.yaml
+    duck-train --engine rllib --address HEAD:6379     # PPO on a Ray cluster (agents.rllib_training)
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--algo", choices=("ppo", "sac"), default=None,
                         help="algorithm (default: the YAML's, else ppo)")
+    parser.add_argument("--engine", choices=("sb3", "rllib"), default="sb3",
+                        help="sb3 (default) or rllib: PPO on a Ray cluster, with its own "
+                             "options (duck-train --engine rllib --help)")
     parser.add_argument("--config", type=Path, default=None, help="YAML file of settings")
     parser.add_argument("--env-id", default=None,
                         help="registered env (default duck_env/DuckSwim-v1; "
@@ -89,8 +93,25 @@ def resolved_config(args: argparse.Namespace) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point (``duck-train``)."""
-    run(argv)
+    """Console entry point (``duck-train``; ``--engine rllib`` hands the rest of the
+    arguments to :mod:`agents.rllib_training`)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    engine, rest = split_engine(argv)
+    if engine == "rllib":
+        from agents.rllib_training import main as rllib_main
+
+        rllib_main(rest)
+    else:
+        run(rest)
+
+
+def split_engine(argv: list[str]) -> tuple[str, list[str]]:
+    """``(engine, the other arguments)`` of ``--engine NAME`` (``sb3``, the default, or
+    ``rllib``) in ``argv``; ``SystemExit`` (argparse's) for another name."""
+    parser = argparse.ArgumentParser(prog="duck-train", add_help=False)
+    parser.add_argument("--engine", choices=("sb3", "rllib"), default="sb3")
+    known, rest = parser.parse_known_args(argv)
+    return known.engine, rest
 
 
 def run(argv: list[str] | None = None) -> dict:

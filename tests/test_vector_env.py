@@ -161,7 +161,7 @@ def test_cgroup_quotas_cap_the_default_thread_count(tmp_path):
 
 def test_vector_env_names_its_arguments():
     """API contract: a misspelt argument raises TypeError (as the single env does) instead
-    of passing silently; the autoreset mode is exposed and only NEXT_STEP is accepted;
+    of passing silently; the autoreset mode is exposed and SAME_STEP is refused;
     ``max_episode_steps`` (what make_vec passes from a registry spec) ends the episode
     after that many steps, as TimeLimit does on the single env."""
     with pytest.raises(TypeError, match="energy_cost_weigth"):
@@ -170,7 +170,7 @@ def test_vector_env_names_its_arguments():
         gym.make(ENV_ID, energy_cost_weigth=0.1)
     venv = DuckSwimV1VectorEnv(num_envs=2, autoreset_mode="NextStep")
     assert venv.autoreset_mode is gym.vector.AutoresetMode.NEXT_STEP
-    for mode in (gym.vector.AutoresetMode.SAME_STEP, "Disabled", "bogus"):
+    for mode in (gym.vector.AutoresetMode.SAME_STEP, "bogus"):
         with pytest.raises(ValueError, match="autoreset_mode"):
             DuckSwimV1VectorEnv(num_envs=1, autoreset_mode=mode)
     venv = DuckSwimV1VectorEnv(num_envs=2, max_episode_steps=5)
@@ -179,6 +179,33 @@ def test_vector_env_names_its_arguments():
     assert not np.any(truncations[:4]) and truncations[4].all()
     with pytest.raises(ValueError, match="max_episode_steps"):
         DuckSwimV1VectorEnv(num_envs=1, max_episode_steps=0)
+
+
+def test_disabled_autoreset_leaves_resets_to_the_caller():
+    """Gymnasium's DISABLED autoreset (TorchRL's preferred mode): a finished sub-env keeps
+    running until ``reset(options={"reset_mask": ...})`` resets it, and only it; the reset
+    sub-env then matches a single env of its seed bit for bit, the other is untouched."""
+    venv = DuckSwimV1VectorEnv(num_envs=2, autoreset_mode="Disabled", episode_seconds=0.1)
+    assert venv.metadata["autoreset_mode"] is gym.vector.AutoresetMode.DISABLED
+    assert DuckSwimV1VectorEnv(num_envs=1).autoreset_mode is gym.vector.AutoresetMode.NEXT_STEP
+    venv.reset(seed=[3, 4])
+    for _ in range(5):
+        *_, truncated, info = venv.step(np.full((2, 2), 0.5))
+    assert truncated.all()
+    *_, truncated, info = venv.step(np.full((2, 2), 0.5))  # no reset by itself
+    assert truncated.all() and info["time"] == pytest.approx([0.12, 0.12])
+    kept = venv.batch.outputs.qpos[1].copy()
+    obs, info = venv.reset(seed=[7, 99], options={"reset_mask": np.array([True, False])})
+    assert info["time"][0] == 0.0 and info["_time"].tolist() == [True, False]
+    assert np.array_equal(venv.batch.outputs.qpos[1], kept)
+    single = gym.make(ENV_ID, episode_seconds=0.1)
+    single_obs, _ = single.reset(seed=7)
+    assert np.array_equal(obs[0], single_obs)
+    obs, *_ = venv.step(np.full((2, 2), -0.3))
+    assert np.array_equal(obs[0], single.step(np.full(2, -0.3))[0])
+    for mask in (np.array([False, False]), np.array([1, 0]), np.array([True])):
+        with pytest.raises(ValueError, match="reset_mask"):
+            venv.reset(options={"reset_mask": mask})
 
 
 def test_bad_batches_are_rejected_before_anything_changes():

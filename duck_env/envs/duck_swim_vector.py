@@ -51,8 +51,12 @@ class DuckSwimVectorEnv(VectorEnv):
     the CPUs this process may use, at most ``num_envs``), ``backend`` (``"auto"``, ``"c"``
     or ``"numpy"``; default ``DUCK_ENV_BACKEND``), ``max_episode_steps`` (what
     ``gymnasium.make_vec`` passes from the registry: the episode then also ends after that
-    many steps, as ``TimeLimit`` does on the single env) and ``autoreset_mode`` (only
-    ``NEXT_STEP``; anything else raises). Any other argument raises ``TypeError``.
+    many steps, as ``TimeLimit`` does on the single env) and ``autoreset_mode``:
+    ``NEXT_STEP`` (default: a finished sub-env resets on the next ``step``) or
+    ``DISABLED`` (it never resets by itself: the caller resets it with
+    ``reset(options={"reset_mask": mask})``, as TorchRL does); ``SAME_STEP`` raises (SB3
+    users get same-step resets from ``agents.native_vec_env``). Any other argument raises
+    ``TypeError``.
     Actions are (num_envs, 2); observations (num_envs, 18 or 21).
     """
 
@@ -81,10 +85,14 @@ class DuckSwimVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError("render_mode is not supported by the native vector env; use "
                              "vectorization_mode='sync' or render a single DuckSwimEnv")
-        if autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.NEXT_STEP.value):
+        supported = (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED)
+        if autoreset_mode not in supported + tuple(mode.value for mode in supported):
             raise ValueError(f"autoreset_mode={autoreset_mode!r} is not supported by the native "
-                             f"vector env, which resets next step (AutoresetMode.NEXT_STEP); "
-                             f"SB3 users get same-step resets from agents.native_vec_env")
+                             f"vector env: use AutoresetMode.NEXT_STEP (the default) or "
+                             f"DISABLED (reset with options={{'reset_mask': ...}}); SB3 users "
+                             f"get same-step resets from agents.native_vec_env")
+        # per instance: Gymnasium (and TorchRL) read the mode from metadata
+        self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode(autoreset_mode)}
         config = as_config(config, DuckConfig.v0)
         check_env_arguments(config, frame_skip, episode_seconds, reset_noise_scale)
         task = SwimForward(forward_reward_weight, ctrl_cost_weight)  # checks the weights
@@ -135,7 +143,7 @@ class DuckSwimVectorEnv(VectorEnv):
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
-        """``AutoresetMode.NEXT_STEP`` (also in ``metadata``, where Gymnasium reads it)."""
+        """``NEXT_STEP`` or ``DISABLED`` (also in ``metadata``, where Gymnasium reads it)."""
         return self.metadata["autoreset_mode"]
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
@@ -150,9 +158,11 @@ class DuckSwimVectorEnv(VectorEnv):
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         with self._guard("reset"):
-            return self._reset(seed)
+            return self._reset(seed, reset_mask(options, self.num_envs))
 
-    def _reset(self, seed: int | list[int | None] | None):
+    def _reset(self, seed: int | list[int | None] | None, mask: np.ndarray | None = None):
+        """Reset every sub-env, or those of ``mask`` (num_envs,) bool (the others keep
+        their state, and their seeds are ignored)."""
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -163,18 +173,24 @@ class DuckSwimVectorEnv(VectorEnv):
                 raise ValueError(f"seed list has {len(seeds)} entries, num_envs={self.num_envs}")
         task_infos = {}
         for i, s in enumerate(seeds):
+            if mask is not None and not mask[i]:
+                continue
             if s is not None:
                 self._rngs[i] = seeding.np_random(s)[0]
             task_infos[i] = self._reset_one(i)
-        self._autoreset[:] = False
+        rows = slice(None) if mask is None else mask
+        self._autoreset[rows] = False
         obs = self._observe()
-        self._last_obs[:] = obs
+        self._last_obs[rows] = obs[rows]
         n = self.num_envs
         electrical = np.zeros((n, 2)) if self.version >= 1 else None
         step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
         _, terms = self.task.rewards(step)
         info = self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
                           electrical)
+        if mask is not None:  # Gymnasium's form: the entries belong to the sub-envs reset
+            info = {key: mask.copy() if key.startswith("_") else value
+                    for key, value in info.items()}
         self._add_task_draws(info, task_infos)
         return obs, info
 
@@ -269,7 +285,8 @@ class DuckSwimVectorEnv(VectorEnv):
         info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
         self._add_task_draws(info, task_infos)
         self._last_obs[:] = obs
-        self._autoreset = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+            self._autoreset = terminated | truncated
         return obs, rewards, terminated, truncated, info
 
     def _observe(self) -> np.ndarray:
@@ -285,6 +302,20 @@ class DuckSwimVectorEnv(VectorEnv):
                          y_velocity=y_velocity)
         mask = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}
+
+
+def reset_mask(options: dict | None, num_envs: int) -> np.ndarray | None:
+    """The ``reset_mask`` (num_envs,) bool of ``reset``'s ``options``, or ``None``;
+    ``ValueError`` for a misshaped one or one that resets nothing."""
+    if not options or options.get("reset_mask") is None:
+        return None
+    mask = np.asarray(options["reset_mask"])
+    if mask.dtype != np.bool_ or mask.shape != (num_envs,):
+        raise ValueError(f"options['reset_mask'] must be a bool array of shape ({num_envs},), "
+                         f"got {mask.dtype} {mask.shape}")
+    if not mask.any():
+        raise ValueError("options['reset_mask'] must select at least one sub-env")
+    return mask
 
 
 def check_actions(actions: np.ndarray, num_envs: int) -> np.ndarray:
