@@ -228,20 +228,23 @@ def test_bad_task_settings_name_the_field():
         HeadingController(gym.make(duck_env.ENV_ID))
 
 
-def test_committed_heading_gait_reproduces_its_reported_runs():
-    """The committed DuckHeading-v1 gait: seeded episodes reproduce the time to within 10°
-    and the path its evaluation reports (same code, same seed: to 1e-6), and the claim
-    holds on them: it reaches and holds the heading sooner than the steering baseline."""
+@pytest.mark.parametrize("env_id, gait", [(HEADING, "ppo_duckheading_v1"),
+                                           (WAYPOINT, "ppo_duckwaypoint_v1")])
+def test_committed_task_gaits_reproduce_their_reported_runs(env_id, gait):
+    """The committed DuckHeading-v1 and DuckWaypoint-v1 gaits: seeded episodes reproduce
+    the time to the goal (within 10° of the heading; at the target) and the path their
+    evaluation reports (same code, same seed: to 1e-6), and the claim holds on them: they
+    get there sooner than the steering baseline."""
     import json
     from pathlib import Path
 
     from agents import load_policy
 
-    folder = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckheading_v1"
+    folder = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / gait
     reported = json.loads((folder / "eval" / "results.json").read_text())["policies"]
     gait_runs = reported["PPO (best)"]["runs"]
     baseline_runs = reported["steering baseline (paper's drive, t0 = 1 s)"]["runs"]
-    env = gym.make(HEADING)
+    env = gym.make(env_id)
     policy = load_policy(folder, env)
     for seed in (0, 1):
         run, _ = task_rollout(env, policy, seed)
