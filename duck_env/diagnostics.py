@@ -80,6 +80,7 @@ def recorded_diagnostics(
     stop = outputs.stop[rows]
     bar, buffer = stop[..., 0:2].copy(), stop[..., 2:4].copy()
     qpos = outputs.qpos[rows]
+    pick = index.selectors  # slices (views): each entry below is copied
     if version == 0:
         return {
             "shaft_angle": qpos[..., index.shaft_qpos],
@@ -91,11 +92,11 @@ def recorded_diagnostics(
             "stop_force_buffer": buffer,
         }
     return {
-        "shaft_angle": qpos[..., index.shaft_qpos],
-        "shaft_speed": outputs.qvel[rows][..., index.shaft_dof],
-        "shaft_torque": outputs.actuator_force[rows][..., index.actuators],
+        "shaft_angle": qpos[..., pick["shaft_qpos"]].copy(),
+        "shaft_speed": outputs.qvel[rows][..., pick["shaft_dof"]].copy(),
+        "shaft_torque": outputs.actuator_force[rows][..., pick["actuators"]].copy(),
         "servo_command": outputs.command[rows].copy(),
-        "fin_angle": qpos[..., index.fin_a_qpos],
+        "fin_angle": qpos[..., pick["fin_a_qpos"]].copy(),
         "fin_thrust": outputs.fin_force[rows].copy(),
         "hull_drag": np.array(outputs.hull_drag[rows]),
         "stop_torque": bar + buffer,

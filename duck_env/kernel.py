@@ -20,6 +20,10 @@ wrote; a mismatch rebuilds it, a foreign or shared file is refused), ``CC`` the 
 (default: Python's own if installed, else ``cc``) and ``DUCK_ENV_CFLAGS`` its optimization
 flags
 (default ``-O3``; e.g. ``-O3 -march=native`` for a kernel tuned to this CPU).
+
+MuJoCo's profiling timers (``MjData.timer``) cost about a tenth of a substep in clock
+reads, so the kernel pauses them, process-wide, while it steps (the physics never reads
+them); ``DUCK_ENV_MUJOCO_TIMERS=1`` keeps them running.
 """
 
 from __future__ import annotations
@@ -344,6 +348,8 @@ def _load_library() -> ctypes.CDLL:
     _check_parameters(lib)
     if lib.duck_error_size() != ERROR_SIZE:
         raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and kernel.py")
+    lib.duck_keep_mujoco_timers.argtypes = [ctypes.c_int]
+    lib.duck_keep_mujoco_timers(int(keep_mujoco_timers()))
     lib.duck_advance.restype = ctypes.c_int
     lib.duck_advance.argtypes = [
         ctypes.POINTER(_Tables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), _int_p,
@@ -351,6 +357,12 @@ def _load_library() -> ctypes.CDLL:
         ctypes.POINTER(_Outputs),
     ]
     return lib
+
+
+def keep_mujoco_timers() -> bool:
+    """``DUCK_ENV_MUJOCO_TIMERS`` set (to anything but ``0``): MuJoCo's timers keep running
+    during the kernel's substeps."""
+    return os.environ.get("DUCK_ENV_MUJOCO_TIMERS", "0") not in ("", "0")
 
 
 def _check_layout(lib: ctypes.CDLL) -> None:

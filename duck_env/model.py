@@ -17,6 +17,8 @@ count drag twice; :mod:`duck_env.hydro` supplies all hydrodynamic and buoyancy f
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,6 +53,26 @@ class ModelIndex:
     bar_tendons: np.ndarray  # limit bar: upper limit of the fins' mean angle
     buffer_tendons: np.ndarray  # buffer block: lower limit of the fins' mean angle
     actuators: np.ndarray
+
+    @functools.cached_property
+    def selectors(self) -> dict[str, slice | np.ndarray]:
+        """Each address array above as a slice where its addresses are evenly spaced
+        (left < right), else as itself: basic indexing is several times faster than an
+        index array, which counts in a single env's every step. A slice gives a view, so
+        copy what must not alias the records."""
+        return {field.name: as_selector(getattr(self, field.name))
+                for field in dataclasses.fields(self)
+                if isinstance(getattr(self, field.name), np.ndarray)}
+
+
+def as_selector(addresses: np.ndarray) -> slice | np.ndarray:
+    """``addresses`` (k,) as the slice that picks the same entries, if they are evenly
+    spaced and increasing, else unchanged."""
+    steps = np.diff(addresses)
+    if len(addresses) and (steps > 0).all() and (steps == (steps[0] if len(steps) else 1)).all():
+        step = int(steps[0]) if len(steps) else 1
+        return slice(int(addresses[0]), int(addresses[-1]) + 1, step)
+    return addresses
 
 
 def _solref(timeconst: float, dampratio: float) -> list[float]:

@@ -33,24 +33,29 @@ def observation(
     """Observation (..., 18 or 21) from ``qpos`` (..., nq), ``qvel`` (..., nv) and the
     bodies' ``xpos`` (..., nbody, 3) and ``xmat`` (..., nbody, 9) of MuJoCo data."""
     lead = qpos.shape[:-1]
+    offset = 3 if include_position else 0
+    # filled in place, part by part: a single env calls this every 20 ms, and one
+    # concatenate of seven gathered parts costs more than the assignments
+    obs = np.empty(lead + (SIZE + offset,))
+    if include_position:
+        obs[..., 0:3] = xpos[..., index.hull_body, :]
     if index.hull_free:
-        quat = qpos[..., 3:7]
         rot = xmat[..., index.hull_body, :].reshape(lead + (3, 3))
+        obs[..., offset:offset + 4] = qpos[..., 3:7]
         # free-joint linear velocity is in world axes, angular velocity in the body frame;
         # Rᵀv as a ufunc sum: a batched matmul would call BLAS, whose threads then spin
         # against the kernel's for the two cores
-        lin_vel = (qvel[..., 0:3, None] * rot).sum(axis=-2)
-        ang_vel = qvel[..., 3:6]
+        obs[..., offset + 4:offset + 7] = (qvel[..., 0:3, None] * rot).sum(axis=-2)
+        obs[..., offset + 7:offset + 10] = qvel[..., 3:6]
     else:
-        quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), lead + (4,))
-        lin_vel = ang_vel = np.zeros(lead + (3,))
-    parts = [
-        quat, lin_vel, ang_vel, qpos[..., index.shaft_qpos], qvel[..., index.shaft_dof],
-        qpos[..., index.fin_a_qpos], qvel[..., index.fin_a_dof],
-    ]
-    if include_position:
-        parts.insert(0, xpos[..., index.hull_body, :])
-    return np.concatenate(parts, axis=-1).astype(np.float64)
+        obs[..., offset] = 1.0
+        obs[..., offset + 1:offset + 10] = 0.0
+    pick = index.selectors
+    obs[..., offset + 10:offset + 12] = qpos[..., pick["shaft_qpos"]]
+    obs[..., offset + 12:offset + 14] = qvel[..., pick["shaft_dof"]]
+    obs[..., offset + 14:offset + 16] = qpos[..., pick["fin_a_qpos"]]
+    obs[..., offset + 16:offset + 18] = qvel[..., pick["fin_a_dof"]]
+    return obs
 
 
 def observation_space(include_position: bool, episode_seconds: float) -> spaces.Box:

@@ -197,19 +197,23 @@ class Stepper:
 
         Raises ``mujoco.FatalError`` if MuJoCo raised in any of them (they are flagged).
         """
-        ids = self._checked_ids(ids)
+        if ids is not None:
+            ids = self._checked_ids(ids)
         if ctrl is not None:
             ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
             if ctrl.shape != (len(self.datas), self.model.nu):
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
-        diverged = self.outputs.diverged
+        out = self.outputs
+        diverged = out.diverged
         flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
         self._advance(ids, int(nsub), ctrl, hydrodynamics)
-        rows = slice(None) if ids is None else ids
-        self.fresh[rows] |= self.outputs.completed[rows] > 0
-        self.fresh &= diverged == 0
-        if diverged.any():
+        if ids is None:
+            np.logical_or(self.fresh, out.completed > 0, out=self.fresh)
+        else:
+            self.fresh[ids] |= out.completed[ids] > 0
+        if diverged.any():  # (a diverged simulation's loads are not fresh)
+            self.fresh &= diverged == 0
             self._raise_new_errors(np.arange(len(self.datas)) if ids is None else ids, flagged)
 
     def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray | None) -> None:
@@ -476,6 +480,8 @@ class CompiledStepper(Stepper):
         if (np.tril(np.any(pairs, axis=0)) & (arrays["m_address"] < 0)).any():
             raise ValueError("two DoFs moving one hydro body share no entry of MuJoCo's "
                              "sparse inertia; the kernel cannot add their added mass")
+        self._tables_ref = ctypes.byref(self._tables)
+        self._outputs_ref = ctypes.byref(self._outputs)
         self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
         self._all = np.arange(len(self.datas), dtype=np.int32)
         self._all_p = kernel.pointer(self._all, ctypes.POINTER(ctypes.c_int))
@@ -487,9 +493,9 @@ class CompiledStepper(Stepper):
         else:
             ids_p = kernel.pointer(ids, ctypes.POINTER(ctypes.c_int))
         self._lib.duck_advance(
-            ctypes.byref(self._tables), self._model, self._datas, ids_p, len(ids), nsub,
-            self.num_threads, int(bool(hydrodynamics)),
-            None if ctrl is None else kernel.pointer(ctrl), ctypes.byref(self._outputs),
+            self._tables_ref, self._model, self._datas, ids_p, len(ids), nsub,
+            self.num_threads, 1 if hydrodynamics else 0,
+            None if ctrl is None else kernel.pointer(ctrl), self._outputs_ref,
         )
 
     def __deepcopy__(self, memo: dict) -> CompiledStepper:

@@ -775,3 +775,42 @@ def test_kernel_parameter_columns_match_the_python_channel(monkeypatch):
     monkeypatch.setattr(parameters, "NAMES", tuple(names))
     with pytest.raises(kernel.KernelUnavailable, match="parameter columns"):
         kernel._check_parameters(lib)
+
+
+def _mjcb_time() -> ctypes.c_void_p:
+    """MuJoCo's global timer callback pointer, read from the loaded library."""
+    library = next(Path(mujoco.__file__).parent.glob("libmujoco.so*"), None)
+    if library is None:
+        pytest.skip("no libmujoco.so beside the mujoco package (not Linux)")
+    return ctypes.c_void_p.in_dll(ctypes.CDLL(str(library)), "mjcb_time")
+
+
+def test_kernel_pauses_mujoco_timers_while_stepping_and_restores_them():
+    """Side-effect contract: MuJoCo's timer callback is switched off only during a kernel
+    call (the duck model's MjData.timer durations stay 0; the callback is back after the
+    call, so another model's timers still run), and kept on under
+    ``duck_keep_mujoco_timers(1)`` (DUCK_ENV_MUJOCO_TIMERS=1); the physics is the same
+    either way, bit for bit."""
+    lib = kernel.load_library()
+    callback = _mjcb_time()
+    before = callback.value
+    step = int(mujoco.mjtTimer.mjTIMER_STEP)
+    observations = []
+    try:
+        for keep in (0, 1):
+            lib.duck_keep_mujoco_timers(keep)
+            env = gym.make(ENV_ID, backend="c")
+            obs, _ = env.reset(seed=5)
+            data = env.unwrapped.data
+            data.timer[step].duration = 0.0
+            for _ in range(10):
+                obs, *_ = env.step(np.array([0.4, -0.7]))
+            assert callback.value == before
+            assert (data.timer[step].duration > 0.0) == bool(keep)
+            observations.append(obs)
+    finally:
+        lib.duck_keep_mujoco_timers(int(kernel.keep_mujoco_timers()))
+    other = mujoco.MjData(env.unwrapped.model)
+    mujoco.mj_step(env.unwrapped.model, other)
+    assert other.timer[step].duration > 0.0 and before is not None
+    assert np.array_equal(observations[0], observations[1])

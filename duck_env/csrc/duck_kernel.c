@@ -683,14 +683,58 @@ static int pool_reserve(int n) {
 static pthread_once_t fork_once = PTHREAD_ONCE_INIT;
 static void register_fork_handler(void) { pthread_atfork(NULL, NULL, pool_after_fork); }
 
+/* MuJoCo's profiling timers: mjcb_time, which MuJoCo's Python bindings always set, costs a
+   few clock reads per stage of every mj_step (about 10 % of a substep here). While
+   duck_advance runs they are paused for the whole process (counted, for calls from
+   several threads), unless duck_keep_mujoco_timers(1) (DUCK_ENV_MUJOCO_TIMERS=1). MuJoCo
+   loads mjcb_time once per use, so another thread stepping meanwhile only misses (or
+   misreads) its own timer figures; the physics never reads them. */
+static pthread_mutex_t timer_lock = PTHREAD_MUTEX_INITIALIZER;
+static int timer_users = 0;
+static mjfTime paused_timer = NULL;
+static _Atomic int keep_timers = 0;
+void duck_keep_mujoco_timers(int keep) { atomic_store(&keep_timers, keep != 0); }
+
+static int pause_timers(void) {
+  if (atomic_load(&keep_timers)) return 0;
+  pthread_mutex_lock(&timer_lock);
+  if (timer_users++ == 0) {
+    paused_timer = mjcb_time;
+    mjcb_time = NULL;
+  }
+  pthread_mutex_unlock(&timer_lock);
+  return 1;
+}
+
+static void resume_timers(int paused) {
+  if (!paused) return;
+  pthread_mutex_lock(&timer_lock);
+  if (--timer_users == 0) mjcb_time = paused_timer;
+  pthread_mutex_unlock(&timer_lock);
+}
+
 /* Advance simulations ids[0..nids) by nsub substeps on up to nthread threads (the
    caller's included) and snapshot them. nsub = 0 only snapshots. datas[i] is the MjData
    of simulation i; outputs are written at row i; ctrl (N, nu), if not NULL, is copied to
    each simulation's d->ctrl first. A diverged simulation is not stepped. Returns the
    number of threads used (fewer than asked if the pool is busy or cannot grow). */
+static int advance_batch(const duck_tables* t, const mjModel* m, mjData* const* datas,
+                         const int* ids, int nids, int nsub, int nthread, int hydrodynamics,
+                         const double* ctrl, const duck_outputs* out);
+
 int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, const int* ids,
                  int nids, int nsub, int nthread, int hydrodynamics, const double* ctrl,
                  const duck_outputs* out) {
+  const int paused = nsub > 0 ? pause_timers() : 0;
+  const int used = advance_batch(t, m, datas, ids, nids, nsub, nthread, hydrodynamics, ctrl,
+                                 out);
+  resume_timers(paused);
+  return used;
+}
+
+static int advance_batch(const duck_tables* t, const mjModel* m, mjData* const* datas,
+                         const int* ids, int nids, int nsub, int nthread, int hydrodynamics,
+                         const double* ctrl, const duck_outputs* out) {
   if (nthread > nids) nthread = nids;
   if (nthread > MAX_WORKERS + 1) nthread = MAX_WORKERS + 1;
   pthread_once(&error_once, install_error_handler);

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -110,7 +111,7 @@ def noisy_start(
 def episode_over(time: np.ndarray | float, episode_seconds: float, timestep: float):
     """True once simulated ``time`` (s) has reached ``episode_seconds`` (to half a
     physics step, so rounding of the accumulated clock cannot add a step)."""
-    return np.asarray(time) >= episode_seconds - 0.5 * timestep
+    return time >= episode_seconds - 0.5 * timestep  # an array of times or one float
 
 
 def check_action(action: np.ndarray) -> np.ndarray:
@@ -122,9 +123,11 @@ def check_action(action: np.ndarray) -> np.ndarray:
                          f"{action!r}") from None
     if action.shape != (2,):
         raise ValueError(f"action must have shape (2,), got {action.shape}")
-    if not np.isfinite(action).all():
+    # two Python floats: cheaper than NumPy calls on a 2-vector, once per env step
+    left, right = action.tolist()
+    if not (math.isfinite(left) and math.isfinite(right)):
         raise ValueError(f"action must be finite (allowed range [-1, 1]), got {action}")
-    return np.minimum(np.maximum(action, -1.0), 1.0)  # np.clip, without its dispatch cost
+    return np.array([min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0)])
 
 
 class DuckSwimEnv(gym.Env, utils.EzPickle):

@@ -74,4 +74,4 @@ def step_info(
 def first_row(info: dict[str, np.ndarray]) -> dict[str, Any]:
     """A batch-of-one ``info`` as a single env's: (1,) entries as Python scalars, (1, k)
     entries as (k,) arrays."""
-    return {key: value[0].item() if value.ndim == 1 else value[0] for key, value in info.items()}
+    return {key: value.item() if value.ndim == 1 else value[0] for key, value in info.items()}

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from duck_env.stepping import StepOutputs
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs µs every step
 class StepResult:
     """One control step of ``n`` vehicles (arrays with a leading batch axis).
 
@@ -117,8 +117,7 @@ def check_finite(name: str, value: float, low: float = -math.inf) -> float:
 
 def control_cost(actions: np.ndarray, weight: float) -> np.ndarray:
     """``weight × Σ action²`` (n,) of actions (n, 2): every task's control cost."""
-    actions = np.asarray(actions)
-    return weight * (actions * actions).sum(axis=-1)
+    return weight * np.square(actions).sum(axis=-1)
 
 
 def hull_heading(outputs: StepOutputs, index: ModelIndex) -> np.ndarray:
