@@ -19,8 +19,8 @@ import numpy as np
 
 from agents.evaluation import rollout
 from duck_env.clearance import max_fin_penetration
+from duck_env.records import stop_slots, stop_torques
 from duck_env.sim import DuckSim
-from duck_env.stepping import stop_slots, stop_torques
 
 HARSH_DRIVES = ("bang_bang", "bang_bang_antiphase", "random")
 SWITCH_PERIOD = 0.1  # s: the bang-bang drives flip sign this often

@@ -5,7 +5,7 @@ With the compiled kernel a call advances every simulation by a whole control ste
 one vectorized :func:`~duck_env.hydro.hydrodynamic_loads` per substep. Either way each
 simulation follows exactly the arithmetic of a single :class:`~duck_env.sim.DuckSim` on
 the same backend, and the per-simulation records land in contiguous arrays
-(:class:`~duck_env.stepping.StepOutputs`) that the vector env reads without touching
+(:class:`~duck_env.records.StepOutputs`) that the vector env reads without touching
 the N ``MjData``.
 """
 
@@ -17,8 +17,9 @@ import numpy as np
 from duck_env.config import DuckConfig
 from duck_env.hydro import HydroState
 from duck_env.parameters import default_rows
+from duck_env.records import StepOutputs
 from duck_env.sim import DuckSim
-from duck_env.stepping import StepOutputs, make_stepper
+from duck_env.stepping import make_stepper
 
 
 class BatchDuckSim:

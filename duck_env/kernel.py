@@ -29,6 +29,7 @@ them); ``DUCK_ENV_MUJOCO_TIMERS=1`` keeps them running.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import functools
 import hashlib
 import os
@@ -47,10 +48,10 @@ import mujoco
 import numpy as np
 
 from duck_env import parameters
+from duck_env.records import DIVERGED, ERROR_SIZE, MUJOCO_ERROR, RECORD_DTYPES, StepOutputs
 
 SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
 BACKENDS = ("auto", "c", "numpy")
-ERROR_SIZE = 256  # bytes of MuJoCo error message kept per simulation (as in the C)
 
 _int_p = ctypes.POINTER(ctypes.c_int)
 _double_p = ctypes.POINTER(ctypes.c_double)
@@ -96,20 +97,19 @@ class _Tables(ctypes.Structure):
     ]
 
 
+def pointer_type(dtype: type) -> type:
+    """The ctypes pointer type of a record array of ``dtype``."""
+    return {np.float64: _double_p, np.int32: _int_p, np.uint8: ctypes.POINTER(ctypes.c_ubyte),
+            }[dtype]
+
+
 class _Outputs(ctypes.Structure):
     """Mirror of ``duck_outputs`` in duck_kernel.c."""
 
-    _fields_ = [
-        ("jacobian", _double_p), ("drag", _double_p), ("buoyancy", _double_p),
-        ("added_mass_bias", _double_p), ("added_mass_scale", _double_p),
-        ("power_sum", _double_p), ("command_torque_sum", _double_p), ("completed", _int_p),
-        ("diverged", ctypes.POINTER(ctypes.c_ubyte)),
-        ("time", _double_p), ("qpos", _double_p), ("qvel", _double_p), ("qacc", _double_p),
-        ("xpos", _double_p), ("xmat", _double_p), ("stop", _double_p),
-        ("actuator_force", _double_p), ("command", _double_p),
-        ("fin_force", _double_p), ("hull_drag", _double_p),
-        ("error", ctypes.POINTER(ctypes.c_char)),
-    ]
+    # built from the one field list (duck_env.records.StepOutputs); checked against the
+    # C struct field by field at load
+    _fields_ = [(field.name, pointer_type(RECORD_DTYPES.get(field.name, np.float64)))
+                for field in dataclasses.fields(StepOutputs)]
 
 
 def backend_setting() -> str:
@@ -347,7 +347,9 @@ def _load_library() -> ctypes.CDLL:
     _check_layout(lib)
     _check_parameters(lib)
     if lib.duck_error_size() != ERROR_SIZE:
-        raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and kernel.py")
+        raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and records.py")
+    if (lib.duck_status(0), lib.duck_status(1)) != (DIVERGED, MUJOCO_ERROR):
+        raise KernelUnavailable("the status codes differ between duck_kernel.c and records.py")
     lib.duck_keep_mujoco_timers.argtypes = [ctypes.c_int]
     lib.duck_keep_mujoco_timers(int(keep_mujoco_timers()))
     lib.duck_advance.restype = ctypes.c_int

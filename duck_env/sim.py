@@ -17,15 +17,9 @@ from duck_env.elements import build_hydro_tables
 from duck_env.hydro import HydroState
 from duck_env.model import build_model
 from duck_env.parameters import default_rows
+from duck_env.records import DIVERGENCE_SPEED, state_sane, velocities_sane
 from duck_env.servo import TravelLimit
-from duck_env.stepping import (
-    DIVERGENCE_SPEED,
-    _as_slice,
-    make_stepper,
-    reset_data,
-    state_sane,
-    velocities_sane,
-)
+from duck_env.stepping import as_slice, make_stepper, reset_data
 
 __all__ = ["DIVERGENCE_SPEED", "DuckSim", "SimulationDiverged", "reset_data", "velocities_sane"]
 
@@ -61,8 +55,8 @@ class DuckSim:
         self.tables = build_hydro_tables(self.config, self.model, self.index)
         self.hydrodynamics = hydrodynamics
         # Views instead of copies where the hydro bodies (and their roots) are contiguous.
-        self._bodies = _as_slice(self.tables.body_ids)
-        self._roots = _as_slice(self.tables.root_ids)
+        self._bodies = as_slice(self.tables.body_ids)
+        self._roots = as_slice(self.tables.root_ids)
         if hydrodynamics:
             self._calibrate_constraint_weights()
         self.stepper = make_stepper(self.model, self.index, self.tables, [self.data],

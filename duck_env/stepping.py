@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import copy
 import ctypes
-from dataclasses import dataclass, fields
+from dataclasses import fields
 
 import mujoco
 import numpy as np
@@ -29,28 +29,19 @@ from duck_env.diagnostics import fin_thrust, hull_axial_drag
 from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
 from duck_env.model import ModelIndex
 from duck_env.parameters import NUM_PARAMETERS, SUPPLY_VOLTAGE, default_rows
+from duck_env.records import (
+    DIVERGED,
+    DIVERGENCE_SPEED,
+    ERROR_SIZE,
+    MUJOCO_ERROR,
+    NUM_STOPS,
+    RECORD_DTYPES,
+    StepOutputs,
+    state_sane,
+    stop_slots,
+    stop_torques,
+)
 from duck_env.servo import TravelLimit, travel_limited_command
-
-# A generalized velocity this large (m/s or rad/s) means the integration has blown up;
-# a shaft or fin angle beyond ±MAX_ANGLE (rad) that a stop gave way (the C kernel's too).
-DIVERGENCE_SPEED = 1e3
-MAX_ANGLE = float(np.pi)
-# StepOutputs.diverged values besides 0: the state went insane, or MuJoCo raised (C only)
-DIVERGED, MUJOCO_ERROR = 1, 2
-
-
-def velocities_sane(qvel: np.ndarray) -> bool:
-    """True while every generalized speed is finite and below ``DIVERGENCE_SPEED``."""
-    # A NaN fails the comparison too; finite bounded speeds keep qpos finite.
-    return bool(np.abs(qvel).max(initial=0.0) < DIVERGENCE_SPEED)
-
-
-def state_sane(qpos: np.ndarray, qvel: np.ndarray, angle_qpos: np.ndarray) -> bool:
-    """:func:`velocities_sane`, and the hinge angles ``qpos[angle_qpos]`` (shafts, fins)
-    within ±``MAX_ANGLE``: past it a stop has given way and the mechanism is no longer
-    the one modelled."""
-    return velocities_sane(qvel) and bool(np.abs(qpos[angle_qpos]).max(initial=0.0)
-                                          <= MAX_ANGLE)
 
 
 def reset_data(
@@ -61,96 +52,6 @@ def reset_data(
     data.qpos[:] = qpos
     data.qvel[:] = 0.0 if qvel is None else qvel
     mujoco.mj_forward(model, data)
-
-
-NUM_STOPS = 6  # bar L, bar R, buffer L, buffer R, shaft end stop L, shaft end stop R
-
-
-def stop_slots(model: mujoco.MjModel, index: ModelIndex) -> tuple[np.ndarray, np.ndarray]:
-    """Slot in ``StepOutputs.stop`` of each tendon (bar left, bar right, buffer left,
-    buffer right: 0-3) and of each joint (the shafts' end stops: 4, 5); -1 for others."""
-    tendon = np.full(model.ntendon, -1, dtype=np.int32)
-    tendon[np.concatenate([index.bar_tendons, index.buffer_tendons])] = np.arange(4)
-    joint = np.full(model.njnt, -1, dtype=np.int32)
-    shaft_joints = [int(np.flatnonzero(model.jnt_dofadr == dof)[0]) for dof in index.shaft_dof]
-    joint[shaft_joints] = [4, 5]
-    return tendon, joint
-
-
-def stop_torques(model: mujoco.MjModel, index: ModelIndex, data: mujoco.MjData,
-                 slots: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """|Constraint force| (N·m) of each stop, in :func:`stop_slots` order (6,).
-
-    A fin stop is a limit on the tendon (θa + θb)/2, i.e. the torque about the pair's mean
-    angle (half of it acts on each fin hinge); a shaft stop is its joint's limit torque.
-    ``slots``: :func:`stop_slots` of the model, if the caller keeps them.
-    """
-    n = data.nefc
-    kinds = data.efc_type[:n]
-    ids = data.efc_id[:n]
-    tendon, joint = stop_slots(model, index) if slots is None else slots
-    slot = np.full(n, -1)
-    is_tendon = kinds == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON
-    is_joint = kinds == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
-    slot[is_tendon] = tendon[ids[is_tendon]]
-    slot[is_joint] = joint[ids[is_joint]]
-    force = np.abs(data.efc_force[:n])
-    return np.bincount(slot[slot >= 0], weights=force[slot >= 0],
-                       minlength=NUM_STOPS).astype(float)
-
-
-@dataclass
-class StepOutputs:
-    """Per-simulation records of the last call, one row per simulation (units SI).
-
-    A simulation that diverges is frozen in the state its failing substep started from
-    (``diverged`` set): its records stay finite, and it is not stepped until reset.
-    """
-
-    jacobian: np.ndarray  # (N, B, nv, 6) body Jacobians of the last substep
-    drag: np.ndarray  # (N, B, 6) drag wrenches (body axes, about the body origin)
-    buoyancy: np.ndarray  # (N, B, 6)
-    added_mass_bias: np.ndarray  # (N, B, 6) velocity-product part of the added-mass wrench
-    added_mass_scale: np.ndarray  # (N, B) factor on each body's added mass (fin pairs)
-    power_sum: np.ndarray  # (N, 2) Σ shaft torque × speed over the call's completed substeps (W)
-    command_torque_sum: np.ndarray  # (N, 2) Σ applied command × servo torque, those substeps (N·m)
-    completed: np.ndarray  # (N,) int32 substeps completed by the last call
-    diverged: np.ndarray  # (N,) uint8, set by a substep that left the state insane
-    time: np.ndarray  # (N,) s
-    qpos: np.ndarray  # (N, nq)
-    qvel: np.ndarray  # (N, nv)
-    qacc: np.ndarray  # (N, nv)
-    xpos: np.ndarray  # (N, nbody, 3)
-    xmat: np.ndarray  # (N, nbody, 9)
-    stop: np.ndarray  # (N, 6) stop torques, :func:`stop_slots` order (N·m)
-    actuator_force: np.ndarray  # (N, nu) servo output torques after the last substep (N·m)
-    command: np.ndarray  # (N, 2) servo command the drive applied in the last substep
-    fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
-    hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
-    error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim (C)
-
-    @classmethod
-    def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:
-        n, nb = num_sims, tables.num_bodies
-        shapes = {
-            "jacobian": (nb, model.nv, 6), "drag": (nb, 6), "buoyancy": (nb, 6),
-            "added_mass_bias": (nb, 6), "added_mass_scale": (nb,), "power_sum": (2,),
-            "command_torque_sum": (2,),
-            "completed": (), "diverged": (), "time": (), "qpos": (model.nq,),
-            "qvel": (model.nv,), "qacc": (model.nv,), "xpos": (model.nbody, 3),
-            "xmat": (model.nbody, 9), "stop": (NUM_STOPS,), "actuator_force": (model.nu,),
-            "command": (2,), "fin_force": (2,), "hull_drag": (), "error": (kernel.ERROR_SIZE,),
-        }
-        dtypes = {"completed": np.int32, "diverged": np.uint8, "error": np.uint8}
-        return cls(**{name: np.zeros((n,) + shape, dtype=dtypes.get(name, np.float64))
-                      for name, shape in shapes.items()})
-
-    def hydro_state(self, rows: np.ndarray | int) -> HydroState:
-        """Copy of the hydrodynamic state of ``rows`` (an int gives unbatched arrays)."""
-        return HydroState(jacobians=self.jacobian[rows].copy(), drag=self.drag[rows].copy(),
-                          buoyancy=self.buoyancy[rows].copy(),
-                          added_mass_bias=self.added_mass_bias[rows].copy(),
-                          added_mass_scale=self.added_mass_scale[rows].copy())
 
 
 class Stepper:
@@ -272,7 +173,7 @@ class NumpyStepper(Stepper):
         nv = model.nv
         # Flat dense index of each stored entry of MuJoCo's CSR inertia matrix data.M.
         self._m_index = np.repeat(np.arange(nv), model.M_rownnz) * nv + model.M_colind
-        self._bodies, self._roots = _as_slice(tables.body_ids), _as_slice(tables.root_ids)
+        self._bodies, self._roots = as_slice(tables.body_ids), as_slice(tables.root_ids)
         self.stop_slots = stop_slots(model, self.index)
 
     def _advance(self, ids, nsub, ctrl, hydrodynamics):
@@ -368,7 +269,7 @@ class NumpyStepper(Stepper):
             function(self.model, self.datas[i])
         except mujoco.FatalError as error:
             self.outputs.diverged[i] = MUJOCO_ERROR
-            message = str(error).encode()[: kernel.ERROR_SIZE - 1]
+            message = str(error).encode()[: ERROR_SIZE - 1]
             self.outputs.error[i] = 0
             self.outputs.error[i, : len(message)] = np.frombuffer(message, dtype=np.uint8)
             return False
@@ -466,10 +367,8 @@ class CompiledStepper(Stepper):
                for name, a in arrays.items()},
         )
         self._outputs = kernel._Outputs(**{
-            f.name: kernel.pointer(getattr(out, f.name), {
-                "completed": int_p, "diverged": ctypes.POINTER(ctypes.c_ubyte),
-                "error": ctypes.POINTER(ctypes.c_char),
-            }.get(f.name, kernel._double_p))
+            f.name: kernel.pointer(getattr(out, f.name), kernel.pointer_type(
+                RECORD_DTYPES.get(f.name, np.float64)))
             for f in fields(out)
         })
         if tables.plate_model != (len(tables.plate_row) > 0):  # C switches on nplate
@@ -551,7 +450,7 @@ def _m_address(model: mujoco.MjModel) -> np.ndarray:
     return address
 
 
-def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+def as_slice(ids: np.ndarray) -> slice | np.ndarray:
     """``ids`` as a slice when they are consecutive (indexing then returns a view)."""
     if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
         return slice(int(ids[0]), int(ids[0]) + len(ids))

@@ -28,7 +28,7 @@ from duck_env import DuckConfig, DuckSim, SimulationDiverged, kernel, parameters
 from duck_env.batch import BatchDuckSim
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
 from duck_env.parameters import SimParameters
-from duck_env.stepping import StepOutputs
+from duck_env.records import StepOutputs
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32",
                                 reason="duck_env.kernel does not build the kernel on Windows")

@@ -824,3 +824,5 @@ int duck_field(int which, int i, const char** name, long* offset) {
   return count;
 }
 int duck_error_size(void) { return ERROR_SIZE; }
+/* StepOutputs.diverged codes (duck_env.records, checked at load): 0 DIVERGED, 1 MUJOCO_ERROR */
+int duck_status(int which) { return which == 0 ? DIVERGED : which == 1 ? MUJOCO_ERROR : -1; }

@@ -288,8 +288,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
 
     @property
     def dt(self) -> float:
-        """Control step (s): ``frame_skip`` × ``config.timestep``."""
-        return self.model.opt.timestep * self.frame_skip
+        """Control step (s): ``frame_skip`` × ``config.timestep`` (the model's step)."""
+        return self.config.timestep * self.frame_skip
 
     # Observation -----------------------------------------------------------------
     def _get_obs(self) -> np.ndarray:
@@ -399,7 +399,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         reward, terms = self.task.rewards(step)
         terms = {**terms, **self.task.info(step)}
         terminated = diverged or bool(self.task.terminated(step)[0])
-        truncated = episode_over(out.time[0], self.episode_seconds, self.model.opt.timestep)
+        truncated = episode_over(out.time[0], self.episode_seconds, self.config.timestep)
         info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
         if self.render_mode == "human":
             self.render()

@@ -21,7 +21,7 @@ from gymnasium import spaces
 if TYPE_CHECKING:
     from duck_env.model import ModelIndex
     from duck_env.parameters import SimParameters
-    from duck_env.stepping import StepOutputs
+    from duck_env.records import StepOutputs
 
 
 @dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs µs every step
