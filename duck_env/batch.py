@@ -70,7 +70,7 @@ class BatchDuckSim:
     @property
     def diverged(self) -> np.ndarray:
         """Bool per simulation: it diverged and is no longer stepped until :meth:`reset`."""
-        return self.outputs.diverged.astype(bool)
+        return self.outputs.status.astype(bool)
 
     def rest_qpos(self) -> np.ndarray:
         """See :meth:`DuckSim.rest_qpos`."""
@@ -84,7 +84,7 @@ class BatchDuckSim:
                 ctrl: np.ndarray | None = None) -> None:
         """Advance simulations ``ids`` (default all) by ``substeps`` physics steps, with
         controls ``ctrl`` (num_sims, nu) if given. A simulation that diverges is flagged in
-        ``outputs.diverged`` and skipped from then on, instead of raising."""
+        ``outputs.status`` and skipped from then on, instead of raising."""
         self.stepper.advance(ids, substeps, ctrl)
 
     def hydro_state(self, ids: np.ndarray) -> HydroState:

@@ -21,13 +21,13 @@ from duck_env.model import ModelIndex
 
 ERROR_SIZE = 256  # bytes of MuJoCo error message kept per simulation (as in the C)
 # dtype of each record that is not float64 (the ctypes mirror's pointer types follow)
-RECORD_DTYPES = {"completed": np.int32, "diverged": np.uint8, "error": np.uint8}
+RECORD_DTYPES = {"completed": np.int32, "status": np.uint8, "error": np.uint8}
 
 # A generalized velocity this large (m/s or rad/s) means the integration has blown up;
 # a shaft or fin angle beyond ±MAX_ANGLE (rad) that a stop gave way (the C kernel's too).
 DIVERGENCE_SPEED = 1e3
 MAX_ANGLE = float(np.pi)
-# StepOutputs.diverged values besides 0: the state went insane, or MuJoCo raised (C only)
+# StepOutputs.status values besides 0: the state went insane, or MuJoCo raised (C only)
 DIVERGED, MUJOCO_ERROR = 1, 2
 
 
@@ -86,7 +86,7 @@ class StepOutputs:
     """Per-simulation records of the last call, one row per simulation (units SI).
 
     A simulation that diverges is frozen in the state its failing substep started from
-    (``diverged`` set): its records stay finite, and it is not stepped until reset.
+    (``status`` DIVERGED): its records stay finite, and it is not stepped until reset.
     """
 
     jacobian: np.ndarray  # (N, B, nv, 6) body Jacobians of the last substep
@@ -97,7 +97,7 @@ class StepOutputs:
     power_sum: np.ndarray  # (N, 2) Σ shaft torque × speed over the call's completed substeps (W)
     command_torque_sum: np.ndarray  # (N, 2) Σ applied command × servo torque, those substeps (N·m)
     completed: np.ndarray  # (N,) int32 substeps completed by the last call
-    diverged: np.ndarray  # (N,) uint8, set by a substep that left the state insane
+    status: np.ndarray  # (N,) uint8: 0, DIVERGED (a substep left the state insane), MUJOCO_ERROR
     time: np.ndarray  # (N,) s
     qpos: np.ndarray  # (N, nq)
     qvel: np.ndarray  # (N, nv)
@@ -118,7 +118,7 @@ class StepOutputs:
             "jacobian": (nb, model.nv, 6), "drag": (nb, 6), "buoyancy": (nb, 6),
             "added_mass_bias": (nb, 6), "added_mass_scale": (nb,), "power_sum": (2,),
             "command_torque_sum": (2,),
-            "completed": (), "diverged": (), "time": (), "qpos": (model.nq,),
+            "completed": (), "status": (), "time": (), "qpos": (model.nq,),
             "qvel": (model.nv,), "qacc": (model.nv,), "xpos": (model.nbody, 3),
             "xmat": (model.nbody, 9), "stop": (NUM_STOPS,), "actuator_force": (model.nu,),
             "command": (2,), "fin_force": (2,), "hull_drag": (), "error": (ERROR_SIZE,),

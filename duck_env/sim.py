@@ -146,7 +146,7 @@ class DuckSim:
             SimulationDiverged: if the state is no longer finite and bounded.
         """
         self.advance(1)
-        if self.stepper.outputs.diverged[0]:
+        if self.stepper.outputs.status[0]:
             raise self._divergence()
 
     def advance(
@@ -165,7 +165,7 @@ class DuckSim:
             completed, power_sum, command_torque_sum = 0, np.zeros(2), np.zeros(2)
             for _ in range(substeps):
                 self.stepper.advance(None, 1, hydrodynamics=self.hydrodynamics)
-                if out.diverged[0]:
+                if out.status[0]:
                     break
                 completed += 1
                 power_sum += out.power_sum[0]
@@ -178,7 +178,7 @@ class DuckSim:
             self.stepper.advance(None, substeps, hydrodynamics=self.hydrodynamics)
             completed, power_sum = int(out.completed[0]), out.power_sum[0].copy()
         # a diverged simulation's last loads may not be finite: stepper.fresh drops them
-        return completed, power_sum / max(completed, 1), bool(out.diverged[0])
+        return completed, power_sum / max(completed, 1), bool(out.status[0])
 
     def _divergence(self) -> SimulationDiverged:
         # the stepper froze the simulation in the state the failing substep started from

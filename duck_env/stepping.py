@@ -106,7 +106,7 @@ class Stepper:
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
         out = self.outputs
-        diverged = out.diverged
+        diverged = out.status
         flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
         self._advance(ids, int(nsub), ctrl, hydrodynamics)
         if ids is None:
@@ -121,7 +121,7 @@ class Stepper:
         """Reset simulation ``i`` to ``qpos`` and ``qvel`` (default 0), clear its flags and
         record the reset state."""
         reset_data(self.model, self.datas[i], qpos, qvel)
-        self.outputs.diverged[i] = 0
+        self.outputs.status[i] = 0
         self.fresh[i] = False
         self.advance(np.array([i]), 0)
 
@@ -133,7 +133,7 @@ class Stepper:
     def _raise_new_errors(self, ids: np.ndarray, flagged: np.ndarray | None) -> None:
         """Raise ``mujoco.FatalError`` if MuJoCo raised in simulations ``ids`` in this call
         (``flagged``: the flags before it)."""
-        diverged = self.outputs.diverged
+        diverged = self.outputs.status
         new = diverged[ids] == MUJOCO_ERROR
         if flagged is not None:
             new &= flagged[ids] == 0
@@ -199,7 +199,7 @@ class NumpyStepper(Stepper):
                   commands: dict[int, np.ndarray]) -> None:
         out, datas_all = self.outputs, self.datas
         actuators, shaft_dof = self.index.actuators, self.index.shaft_dof
-        active = [i for i in ids if not out.diverged[i]]
+        active = [i for i in ids if not out.status[i]]
         state = None
         for _ in range(nsub):
             sane = {i: (datas_all[i].qpos.copy(), datas_all[i].qvel.copy(), datas_all[i].time)
@@ -221,7 +221,7 @@ class NumpyStepper(Stepper):
                 if state_sane(data.qpos, data.qvel, self.angle_qpos):
                     survivors.append(k)
                     continue
-                out.diverged[i] = DIVERGED
+                out.status[i] = DIVERGED
                 if state is not None:
                     self._store(state, [k], [i])  # the state of its last substep
                 self._freeze(i, *sane[i])
@@ -237,8 +237,8 @@ class NumpyStepper(Stepper):
         if state is not None and active:
             self._store(state, slice(None), active)
         for i in ids:
-            if out.diverged[i] != MUJOCO_ERROR:
-                moved = out.completed[i] > 0 and not out.diverged[i]
+            if out.status[i] != MUJOCO_ERROR:
+                moved = out.completed[i] > 0 and not out.status[i]
                 self._snapshot(i, hydrodynamics and moved, moved)
 
     def _freeze(self, i: int, qpos: np.ndarray, qvel: np.ndarray, time: float) -> None:
@@ -268,7 +268,7 @@ class NumpyStepper(Stepper):
         try:
             function(self.model, self.datas[i])
         except mujoco.FatalError as error:
-            self.outputs.diverged[i] = MUJOCO_ERROR
+            self.outputs.status[i] = MUJOCO_ERROR
             message = str(error).encode()[: ERROR_SIZE - 1]
             self.outputs.error[i] = 0
             self.outputs.error[i, : len(message)] = np.frombuffer(message, dtype=np.uint8)

@@ -151,7 +151,7 @@ def test_one_substep_matches_numpy_reference(name, water):
             else:
                 assert_rel_close(getattr(out_c, field), getattr(out_n, field), LOAD_RTOL,
                                  f"{name}[{trial}] outputs.{field}")
-        assert out_c.completed[0] == 1 and out_c.diverged[0] == 0
+        assert out_c.completed[0] == 1 and out_c.status[0] == 0
         assert np.abs(out_n.fin_force).max() > 0 and np.abs(out_n.drag).max() > 0
         engaged |= out_n.stop[0] > 0
     assert engaged[1] and engaged[2], f"right bar / left buffer never engaged: {engaged}"
@@ -245,7 +245,7 @@ def test_batch_bitwise_independent_of_threads_and_equal_to_single_sims(backend):
                 sim.data.ctrl[:] = ctrl[i]
                 sim.advance(4)
     reference = batches[1]
-    assert not reference.outputs.diverged.any() and reference.hydro_fresh.all()
+    assert not reference.outputs.status.any() and reference.hydro_fresh.all()
     for field in OUTPUT_FIELDS:
         expected = getattr(reference.outputs, field)
         for k, batch in batches.items():
@@ -302,8 +302,8 @@ def test_divergence_flagged_at_same_substep_and_then_frozen():
             batch.reset(i, None, qvel)
         batch.advance(None, nsub, np.zeros((n, 2)))
     ref, comp = batches["numpy"].outputs, batches["c"].outputs
-    assert ref.diverged.tolist() == [0, 1, 1, 1, 1, 1]
-    assert np.array_equal(comp.diverged, ref.diverged)
+    assert ref.status.tolist() == [0, 1, 1, 1, 1, 1]
+    assert np.array_equal(comp.status, ref.status)
     assert np.array_equal(comp.completed, ref.completed)
     assert np.array_equal(comp.time, ref.time)
     assert ref.completed[0] == nsub and ref.completed[1] == 0
@@ -565,14 +565,14 @@ def test_mujoco_error_inside_the_kernel_raises_on_the_installed_mujoco():
             batch.advance(np.array([1]), 16, np.full((2, 2), 0.5))
     finally:
         lib.duck_inject_fault(-1)
-    assert batch.outputs.diverged.tolist() == [0, 2]
+    assert batch.outputs.status.tolist() == [0, 2]
     assert batch.outputs.completed[1] == 4
     batch.advance(None, 16, np.full((2, 2), 0.5))  # the flagged one is skipped
     assert batch.outputs.completed.tolist() == [16, 0]
     batch.reset(1)
     batch.advance(None, 16, np.full((2, 2), 0.5))
     assert batch.outputs.completed.tolist() == [16, 16]
-    assert not batch.outputs.diverged.any()
+    assert not batch.outputs.status.any()
 
 
 def test_mujoco_error_in_kernel_raises_instead_of_exiting():
@@ -587,13 +587,13 @@ def test_mujoco_error_in_kernel_raises_instead_of_exiting():
     with pytest.raises(mujoco.FatalError, match="out of memory"):
         for _ in range(substeps):
             sim.step()
-    assert sim.stepper.outputs.diverged[0] == 2
+    assert sim.stepper.outputs.status[0] == 2
     time = sim.data.time
     with pytest.raises(SimulationDiverged):
         sim.step()  # skipped: still flagged
     assert sim.data.time == time
     sim.reset()
-    assert sim.stepper.outputs.diverged[0] == 0
+    assert sim.stepper.outputs.status[0] == 0
     sim.step()
     reference = DuckSim(spec_hook=lambda spec: setattr(spec, "memory", memory),
                         backend="numpy")
@@ -601,7 +601,7 @@ def test_mujoco_error_in_kernel_raises_instead_of_exiting():
     with pytest.raises(mujoco.FatalError, match="out of memory"):
         for _ in range(substeps):
             reference.step()
-    assert reference.stepper.outputs.diverged[0] == 2  # same contract on NumPy
+    assert reference.stepper.outputs.status[0] == 2  # same contract on NumPy
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

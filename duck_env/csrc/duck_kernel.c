@@ -93,7 +93,7 @@ typedef struct {
   double* power_sum;       /* (N, npower) Σ actuator_force·qvel over the completed substeps (W) */
   double* command_torque_sum; /* (N, npower) Σ applied command × actuator_force (N·m) */
   int* completed;          /* (N,) substeps completed by the last call */
-  unsigned char* diverged; /* (N,) set when a substep left the state insane */
+  unsigned char* status;   /* (N,) 0, or DIVERGED (a substep left the state insane) or MUJOCO_ERROR */
   /* snapshot after the call, for observations and info */
   double* time;            /* (N,) */
   double* qpos;            /* (N, nq) */
@@ -532,13 +532,13 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
   if (setjmp(jump)) {  /* MuJoCo raised: d is mid-step; the caller must reset it */
     error_jump = outer_jump;
     error_text = outer_text;
-    out->diverged[i] = MUJOCO_ERROR;
+    out->status[i] = MUJOCO_ERROR;
     memcpy(d->ctrl, command, m->nu * sizeof(double));
     return;
   }
   error_jump = &jump;
   error_text = out->error + (size_t)i * ERROR_SIZE;
-  if (!out->diverged[i]) {
+  if (!out->status[i]) {
     double sane_qpos[m->nq], sane_qvel[m->nv], sane_time;
     for (int step = 0; step < nsub; step++) {
       memcpy(sane_qpos, d->qpos, m->nq * sizeof(double));
@@ -556,7 +556,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       }
       mj_step2(m, d);
       if (!state_is_sane(t, m, d)) {
-        out->diverged[i] = DIVERGED;
+        out->status[i] = DIVERGED;
         /* freeze the simulation in the state the failing substep started from, so its
            records (observation, info) stay finite; mj_forward without water loads */
         memcpy(d->qpos, sane_qpos, m->nq * sizeof(double));
@@ -575,7 +575,7 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
       }
     }
   }
-  const int moved = out->completed[i] > 0 && !out->diverged[i];
+  const int moved = out->completed[i] > 0 && !out->status[i];
   snapshot(t, m, d, out, i, hydrodynamics && moved, moved);
   memcpy(d->ctrl, command, m->nu * sizeof(double));
   error_jump = outer_jump;
@@ -793,7 +793,7 @@ int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
   X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params) X(nangle) X(angle_qpos)
 #define DUCK_OUTPUTS_FIELDS(X) \
   X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
-  X(command_torque_sum) X(completed) X(diverged) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \
+  X(command_torque_sum) X(completed) X(status) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \
   X(xmat) X(stop) X(actuator_force) X(command) X(fin_force) X(hull_drag) X(error)
 #define DUCK_NAME(field) #field,
 #define DUCK_TABLES_OFFSET(field) offsetof(duck_tables, field),
@@ -824,5 +824,5 @@ int duck_field(int which, int i, const char** name, long* offset) {
   return count;
 }
 int duck_error_size(void) { return ERROR_SIZE; }
-/* StepOutputs.diverged codes (duck_env.records, checked at load): 0 DIVERGED, 1 MUJOCO_ERROR */
+/* StepOutputs.status codes (duck_env.records, checked at load): 0 DIVERGED, 1 MUJOCO_ERROR */
 int duck_status(int which) { return which == 0 ? DIVERGED : which == 1 ? MUJOCO_ERROR : -1; }

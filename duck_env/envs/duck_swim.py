@@ -332,7 +332,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.data.qpos[:], self.data.qvel[:] = qpos, qvel
         mujoco.mj_forward(model, self.data)
         stepper = self.sim.stepper
-        stepper.outputs.diverged[0] = 0
+        stepper.outputs.status[0] = 0
         stepper.fresh[0] = False
         stepper.advance(np.array([0]), 0)  # record the state (no substep)
         self._last_obs = self._get_obs()

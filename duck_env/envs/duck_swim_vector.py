@@ -258,7 +258,7 @@ class DuckSwimVectorEnv(VectorEnv):
                       actions)
         power = mean_power(out)
         obs = self._observe()
-        diverged = out.diverged.astype(bool)
+        diverged = out.status.astype(bool)
         # diverged vehicles are frozen in the state their failing substep started from;
         # one already outside the observation bounds (set by hand) keeps its last one
         broken = diverged & ~(np.abs(obs) <= self.single_observation_space.high).all(axis=1)

@@ -55,7 +55,7 @@ def step_info(
         "y_position": outputs.xpos[:, index.hull_body, 1].copy(),
         "x_velocity": np.asarray(x_velocity, dtype=np.float64),
         **terms,  # the task's reward terms, whatever they are
-        "diverged": outputs.diverged.astype(bool),
+        "diverged": outputs.status.astype(bool),
         "power": power,
         # forces read 0 for a simulation reset or diverged in this call: the stepper's rule
         **recorded_diagnostics(outputs, index, version=version),
