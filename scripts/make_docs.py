@@ -26,6 +26,7 @@ from tqdm import tqdm
 ROOT = Path(__file__).resolve().parents[1]
 GAIT = "agents/pretrained/ppo_duckswim_v1"
 ENERGY = "agents/pretrained/ppo_duckswim_v1_energy"
+RANDOMIZED = "agents/pretrained/ppo_duckswim_v1_randomized"
 PY = sys.executable
 
 # (group, name, command, {produced file: docs file to copy it to})
@@ -55,8 +56,12 @@ STEPS: list[tuple[str, str, list[str], dict[str, str]]] = [
                            "--out", "results/waypoint"],
      {"results/waypoint/paths.png": "docs/waypoint_paths.png"}),
     ("tasks", "randomized_water", ["duck-evaluate", "--policy", "baseline:period=1,amplitude=60",
-                                   "--model", GAIT, "--episodes", "20", "--env",
-                                   "randomize=true", "--out", "results/randomized_water"], {}),
+                                   "--model", GAIT, "--model", RANDOMIZED, "--episodes", "20",
+                                   "--env", "randomize=true", "--out",
+                                   "results/rand_randomized"], {}),
+    ("tasks", "nominal_water", ["duck-evaluate", "--policy", "baseline:period=1,amplitude=60",
+                                "--model", GAIT, "--model", RANDOMIZED, "--episodes", "20",
+                                "--out", "results/rand_nominal"], {}),
     ("benchmarks", "benchmark", [PY, "scripts/benchmark.py", "--repeats", "3", "--steps",
                                  "6000", "--vector", "1", "16", "64", "--ppo-steps", "20480",
                                  "--json", "results/benchmark.json", "--markdown",
