@@ -159,7 +159,41 @@ def build_hydro_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex
         buoy_select=(select == buoy_body[None]).astype(float),
         added_mass=np.array(added),
         **plates,
+        **_fin_mass_tables(model, body_ids, fin_rows),
     )
+
+
+def rigid_spatial_inertia(mass: float, com: np.ndarray, inertia: np.ndarray,
+                          inertia_quat: np.ndarray) -> np.ndarray:
+    """Spatial inertia (6, 6) of a rigid body about its frame's origin in its axes, from
+    MuJoCo's ``body_mass``, ``body_ipos`` (``com``), ``body_inertia`` (principal moments)
+    and ``body_iquat``: ``[[I_c − m[c]×², m[c]×], [−m[c]×, m 1]]`` ([angular, linear])."""
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(inertia_quat, dtype=np.float64))
+    rotation = rotation.reshape(3, 3)
+    about_com = rotation @ np.diag(inertia) @ rotation.T
+    cross = skew(np.asarray(com, dtype=np.float64))
+    out = np.zeros((6, 6))
+    out[:3, :3] = about_com - mass * cross @ cross
+    out[:3, 3:] = mass * cross
+    out[3:, :3] = -mass * cross
+    out[3:, 3:] = mass * np.eye(3)
+    return out
+
+
+def _fin_mass_tables(model: mujoco.MjModel, body_ids: np.ndarray, fin_rows: list[int]) -> dict:
+    """The fins' own mass properties (for ``parameters.fin_mass_scale``)."""
+    bodies = body_ids[fin_rows]
+    return {
+        "mass_row": np.array(fin_rows, dtype=int),
+        "mass_inertia": np.array([
+            rigid_spatial_inertia(model.body_mass[b], model.body_ipos[b],
+                                  model.body_inertia[b], model.body_iquat[b])
+            for b in bodies]).reshape(-1, 6, 6),
+        "mass_kg": model.body_mass[bodies].copy(),
+        "mass_com": model.body_ipos[bodies].copy(),
+        "gravity": model.opt.gravity.copy(),
+    }
 
 
 def _plate_tables(cfg: DuckConfig, model: mujoco.MjModel, index: ModelIndex,

@@ -35,7 +35,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from duck_env.parameters import ADDED_MASS_SCALE, CURRENT, DENSITY_RATIO, DRAG_SCALE, default_rows
+from duck_env.parameters import (
+    ADDED_MASS_SCALE,
+    CURRENT,
+    DENSITY_RATIO,
+    DRAG_SCALE,
+    FIN_MASS_SCALE,
+    default_rows,
+)
 
 # Two-point Gauss-Legendre rule on [0, 1]: exact for cubic integrands.
 GAUSS2_NODES = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])
@@ -85,6 +92,14 @@ class HydroTables:
     plate_mass_folded: float = 1.0  # pair factor on the added mass at θ = 0
     plate_mass_open: float = 1.0  # and at θ = π/2
     plate_force_folded: float = 1.0  # pair factor on the normal force at θ = 0 (1 at π/2)
+    # The fins' own rigid bodies, for a per-vehicle fin mass (parameters.fin_mass_scale):
+    # (M,) rows in body_ids, (M, 6, 6) spatial inertia about the body origin in body axes,
+    # (M,) mass (kg), (M, 3) centre of mass (m, body frame); gravity (3,) m/s², world
+    mass_row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    mass_inertia: np.ndarray = field(default_factory=lambda: np.zeros((0, 6, 6)))
+    mass_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    mass_com: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def num_bodies(self) -> int:
@@ -293,6 +308,29 @@ def buoyancy_wrenches(xmat: np.ndarray, tables: HydroTables,
     return tables.buoy_select @ wrench
 
 
+def extra_fin_mass_loads(
+    tables: HydroTables, twists: np.ndarray, bias_accel: np.ndarray, xmat: np.ndarray,
+    delta: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid-body loads of ``delta`` = k − 1 (...,) times each fin's own mass and
+    inertia (a per-vehicle fin mass on a shared model): the body wrenches (..., M, 6) of
+    its velocity products and weight, ``Δ(−(R α_bias + ξ ×* R ξ) + [c × f_g, f_g])`` with
+    ``f_g = m Rᵀ g``, and the body matrices ``Δ R`` (..., M, 6, 6) for the joint-space
+    inertia. ``twists`` and ``bias_accel`` (..., B, 6) are the absolute motion (not
+    relative to the water: a rigid body's inertia does not see the current)."""
+    rows = tables.mass_row
+    inertia = tables.mass_inertia
+    xi, alpha = twists[..., rows, :], bias_accel[..., rows, :]
+    momentum = (inertia @ xi[..., None])[..., 0]
+    inertial = (inertia @ alpha[..., None])[..., 0]
+    gravity_body = (tables.gravity @ xmat[..., rows, :, :])  # Rᵀ g, (..., M, 3)
+    weight = tables.mass_kg[:, None] * gravity_body
+    gravity_wrench = np.concatenate([np.cross(tables.mass_com, weight), weight], axis=-1)
+    delta = np.asarray(delta, dtype=np.float64)[..., None, None]
+    wrench = delta * (-(inertial + cross_force(xi, momentum)) + gravity_wrench)
+    return wrench, delta[..., None] * inertia
+
+
 def added_mass_matrices(tables: HydroTables, qpos: np.ndarray) -> np.ndarray:
     """Each hydro body's added mass (..., B, 6, 6) at configuration ``qpos`` (..., nq): the
     static tables, with the fin pairs' factor f(θ) on the plates (plate model)."""
@@ -387,6 +425,7 @@ def hydrodynamic_loads(
     if parameters is None:
         parameters = default_rows(1)[0]
     parameters = np.asarray(parameters, dtype=np.float64)
+    absolute_twists, absolute_bias = twists, bias_accel  # before the current's correction
     current = parameters[..., None, CURRENT]  # (..., 1, 3)
     if current.any():  # motion relative to the water (the default row leaves ξ bit for bit)
         current_body = (current[..., None, :] @ xmat)[..., 0, :]  # U_b = Rᵀ U, (..., B, 3)
@@ -420,6 +459,13 @@ def hydrodynamic_loads(
         qfrc[..., tables.plate_dof] += 0.5 * slope * energy.sum(axis=-1)  # distinct DoFs
         inertia = generalized_inertia(jac, scale[..., None, None] * tables.added_mass
                                       + timestep * damping)
+    delta = parameters[..., FIN_MASS_SCALE] - 1.0
+    if delta.any():  # a fin mass of the vehicle's own (1 everywhere leaves it bit for bit)
+        wrench, matrices = extra_fin_mass_loads(tables, absolute_twists, absolute_bias, xmat,
+                                                delta)
+        fin_jac = jac[..., tables.mass_row, :, :]
+        qfrc = qfrc + generalized_force(fin_jac, wrench)
+        inertia = inertia + generalized_inertia(fin_jac, matrices)
     state = HydroState(jacobians=jac, drag=drag, buoyancy=buoyancy, added_mass_bias=am_bias,
                        added_mass_scale=scale)
     return qfrc, inertia, state

@@ -94,6 +94,8 @@ class _Tables(ctypes.Structure):
         ("travel_high", ctypes.c_double),
         ("nparam", ctypes.c_int), ("params", _double_p),
         ("nangle", ctypes.c_int), ("angle_qpos", _int_p),
+        ("nmass", ctypes.c_int), ("mass_row", _int_p), ("mass_inertia", _double_p),
+        ("mass_kg", _double_p), ("mass_com", _double_p),
     ]
 
 

@@ -20,8 +20,15 @@ Columns (SI units):
 * ``supply_voltage``: the servo supply's voltage over its rating (≤ 1: a battery that
   sags). A DC motor's stall torque and no-load speed both scale with it; its current
   limit (the ±τ_s clamp) does not.
+* ``fin_mass_scale``: factor k on each fin's mass and rotational inertia (a denser or
+  lighter plate of the same shape; its volume, so its buoyancy, unchanged). The shared
+  model keeps the nominal fins; the difference, (k − 1) times each fin's spatial
+  inertia, enters as an extra rigid-body term: in the joint-space inertia, with its
+  velocity-product (Coriolis) wrench on the absolute motion and its weight
+  (:func:`duck_env.hydro.extra_fin_mass_loads`).
 
-The defaults (no current, 1, 1, 1, 1) leave the physics bit for bit as without the channel.
+The defaults (no current, 1, 1, 1, 1, 1) leave the physics bit for bit as without the
+channel.
 """
 
 from __future__ import annotations
@@ -32,10 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 NAMES = ("current_x", "current_y", "current_z", "density_ratio", "drag_scale",
-         "added_mass_scale", "supply_voltage")
+         "added_mass_scale", "supply_voltage", "fin_mass_scale")
 NUM_PARAMETERS = len(NAMES)
 CURRENT = slice(0, 3)
-DENSITY_RATIO, DRAG_SCALE, ADDED_MASS_SCALE, SUPPLY_VOLTAGE = 3, 4, 5, 6
+DENSITY_RATIO, DRAG_SCALE, ADDED_MASS_SCALE, SUPPLY_VOLTAGE, FIN_MASS_SCALE = 3, 4, 5, 6, 7
 MAX_CURRENT = 2.0  # m/s per component: ten times what this vehicle swims
 
 
@@ -51,11 +58,13 @@ class SimParameters:
     drag_scale: float = 1.0
     added_mass_scale: float = 1.0
     supply_voltage: float = 1.0
+    fin_mass_scale: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "current", check_current(self.current, "current"))
         for name, high in (("density_ratio", 2.0), ("drag_scale", 10.0),
-                           ("added_mass_scale", 10.0), ("supply_voltage", 1.0)):
+                           ("added_mass_scale", 10.0), ("supply_voltage", 1.0),
+                           ("fin_mass_scale", 10.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                 raise ValueError(f"{name} must be a real number, got {value!r}")
@@ -66,7 +75,7 @@ class SimParameters:
     def row(self) -> np.ndarray:
         """The channel row (:data:`NUM_PARAMETERS`,)."""
         return np.array([*self.current, self.density_ratio, self.drag_scale,
-                         self.added_mass_scale, self.supply_voltage])
+                         self.added_mass_scale, self.supply_voltage, self.fin_mass_scale])
 
     @classmethod
     def from_row(cls, row: np.ndarray) -> SimParameters:

@@ -5,7 +5,7 @@ A :class:`Randomization` holds the ranges; at each reset the env draws one
 it on the per-simulation parameter channel, so every vehicle of a native vector env gets
 its own draw and seeded runs stay reproducible. The draws are reported in the reset
 ``info`` (``water_current``, ``water_density``, ``drag_scale``, ``added_mass_scale``,
-``supply_voltage``).
+``supply_voltage``, ``fin_mass_scale``).
 
 The default ranges (``Randomization()``, or ``randomize=True``):
 
@@ -19,10 +19,13 @@ The default ranges (``Randomization()``, or ``randomize=True``):
 * drag and added-mass coefficients × 0.8-1.25: the spread of the published values for
   cylinders and plates at Re 10⁴-10⁵ (``REFERENCES.md``);
 * supply voltage 85-100 % of the rating: a 2-cell LiPo from full (8.4 V, clipped to the
-  7.4-V rating the servo's figures are given at) down to 6.3 V under load.
+  7.4-V rating the servo's figures are given at) down to 6.3 V under load;
+* fin mass (and rotational inertia) × 0.9-1.1: a cut plate weighed to a few percent,
+  plus glue, paint and the water a printed or wooden fin takes up. The shared model keeps
+  the nominal fins; each vehicle's difference enters through the parameter channel
+  (``parameters.fin_mass_scale``).
 
-Uniform draws; a range ``(a, a)`` fixes the value. Fin mass is not randomized: the mass
-lives in the compiled model, which the vehicles of a batch share.
+Uniform draws; a range ``(a, a)`` fixes the value.
 """
 
 from __future__ import annotations
@@ -48,11 +51,12 @@ class Randomization:
     drag_scale: tuple[float, float] = (0.8, 1.25)
     added_mass_scale: tuple[float, float] = (0.8, 1.25)
     supply_voltage: tuple[float, float] = (0.85, 1.0)  # fraction of the rated voltage
+    fin_mass_scale: tuple[float, float] = (0.9, 1.1)  # factor on each fin's mass
 
     def __post_init__(self) -> None:
         bounds = {"water_density": (500.0, 2000.0), "current_speed": (0.0, MAX_CURRENT),
                   "drag_scale": (0.1, 10.0), "added_mass_scale": (0.1, 10.0),
-                  "supply_voltage": (0.1, 1.0)}
+                  "supply_voltage": (0.1, 1.0), "fin_mass_scale": (0.1, 10.0)}
         for f in fields(self):
             value, (lo, hi) = getattr(self, f.name), bounds[f.name]
             try:
@@ -86,7 +90,7 @@ class Randomization:
     def draw(self, rng: np.random.Generator, nominal_density: float,
              base: SimParameters) -> SimParameters:
         """One vehicle's parameters, from ``rng`` (fixed order: density, current speed and
-        heading, drag, added mass, voltage); ``base`` gives the still current's vertical
+        heading, drag, added mass, voltage, fin mass); ``base`` gives the still current's vertical
         part, ``nominal_density`` (kg/m³) is ``DuckConfig.rho``."""
         density = rng.uniform(*self.water_density)
         speed = rng.uniform(*self.current_speed)
@@ -95,7 +99,8 @@ class Randomization:
                              density_ratio=density / nominal_density,
                              drag_scale=rng.uniform(*self.drag_scale),
                              added_mass_scale=rng.uniform(*self.added_mass_scale),
-                             supply_voltage=rng.uniform(*self.supply_voltage))
+                             supply_voltage=rng.uniform(*self.supply_voltage),
+                             fin_mass_scale=rng.uniform(*self.fin_mass_scale))
 
 
 def water_info(parameters: SimParameters, nominal_density: float) -> dict[str, object]:
@@ -104,7 +109,8 @@ def water_info(parameters: SimParameters, nominal_density: float) -> dict[str, o
             "water_density": parameters.density_ratio * nominal_density,
             "drag_scale": parameters.drag_scale,
             "added_mass_scale": parameters.added_mass_scale,
-            "supply_voltage": parameters.supply_voltage}
+            "supply_voltage": parameters.supply_voltage,
+            "fin_mass_scale": parameters.fin_mass_scale}
 
 
 def episode_water(config, randomization: Randomization | None, task, i: int,

@@ -341,6 +341,7 @@ class CompiledStepper(Stepper):
             "thrust_side": np.array([0, 1, 0, 1]),
             "plate_row": tables.plate_row, "plate_qpos": tables.plate_qpos,
             "plate_dof": tables.plate_dof, "point_plate": tables.point_plate,
+            "mass_row": tables.mass_row,
         }
         for name, value in arrays.items():
             arrays[name] = np.ascontiguousarray(value, dtype=np.int32)
@@ -348,6 +349,8 @@ class CompiledStepper(Stepper):
                             ("point_k", tables.point_k), ("point_lift", tables.point_lift),
                             ("buoy_pos", tables.buoy_pos), ("buoy_force", tables.buoy_force),
                             ("added_mass", tables.added_mass),
+                            ("mass_inertia", tables.mass_inertia),
+                            ("mass_kg", tables.mass_kg), ("mass_com", tables.mass_com),
                             ("plate_strip_pos", tables.plate_strip_pos),
                             ("plate_strip_mass", tables.plate_strip_mass)):
             arrays[name] = np.ascontiguousarray(value, dtype=np.float64)
@@ -362,7 +365,7 @@ class CompiledStepper(Stepper):
             plate_mass_open=tables.plate_mass_open, plate_force_folded=tables.plate_force_folded,
             **_travel_fields(self.travel), nparam=NUM_PARAMETERS,
             params=kernel.pointer(self.parameters), nangle=len(self.angle_qpos),
-            angle_qpos=kernel.pointer(self.angle_qpos, int_p),
+            angle_qpos=kernel.pointer(self.angle_qpos, int_p), nmass=len(tables.mass_row),
             **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
                for name, a in arrays.items()},
         )

@@ -195,12 +195,63 @@ def test_a_sagging_supply_scales_stall_torque_and_no_load_speed(backend):
     np.testing.assert_allclose(out.actuator_force[0], 0.0, atol=1e-12)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("current", [0.0, 0.05])
+def test_a_fin_mass_scale_is_a_vehicle_with_heavier_fins(backend, current):
+    """Law: ``fin_mass_scale`` k on the shared model moves the vehicle exactly as a model
+    whose fins have k times their mass and rotational inertia (the same shapes, so the same
+    water forces): over 1 s of the paper's drive (torque sinusoid at t0 = 1 s), in still
+    water and in a current (a rigid body's inertia sees the absolute motion, the water's
+    forces the relative one), the two agree to 1e-8 (m, rad) in every coordinate and 1e-5
+    in every speed (m/s, rad/s; the fins' hinge speeds reach a few rad/s), while the fins'
+    mass changes them by more than a thousand times that. k = 1 leaves
+    the vehicle bit for bit as it was."""
+    config = DuckConfig()
+    k = 1.5
+    water = SimParameters(current=(current, 0.0, 0.0))
+    scaled = DuckSim(config, backend=backend)
+    scaled.stepper.parameters[0] = SimParameters(current=water.current, fin_mass_scale=k).row()
+    heavier, nominal = DuckSim(config, backend=backend), DuckSim(config, backend=backend)
+    fins = np.concatenate([heavier.index.fin_a_bodies, heavier.index.fin_b_bodies])
+    heavier.model.body_mass[fins] *= k  # constants (invweight) not recomputed: as `scaled`
+    heavier.model.body_inertia[fins] *= k
+    for sim in (heavier, nominal):
+        sim.stepper.parameters[0] = water.row()
+    for sim in (scaled, heavier, nominal):
+        sim.reset()
+    for i in range(int(round(1.0 / config.timestep))):
+        command = math.sin(2 * math.pi * i * config.timestep)
+        for sim in (scaled, heavier, nominal):
+            sim.data.ctrl[:] = command
+            sim.step()
+    np.testing.assert_allclose(scaled.data.qpos, heavier.data.qpos, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(scaled.data.qvel, heavier.data.qvel, rtol=0, atol=1e-5)
+    assert np.abs(nominal.data.qpos - heavier.data.qpos).max() > 1e-5
+    assert np.abs(nominal.data.qvel - heavier.data.qvel).max() > 1e-2
+    unchanged = DuckSim(config, backend=backend)
+    unchanged.stepper.parameters[0] = SimParameters(current=water.current,
+                                                    fin_mass_scale=1.0).row()
+    unchanged.reset()
+    for i in range(50):
+        unchanged.data.ctrl[:] = math.sin(2 * math.pi * i * config.timestep)
+        unchanged.step()
+    reference = DuckSim(config, backend=backend)
+    reference.stepper.parameters[0] = water.row()
+    reference.reset()
+    for i in range(50):
+        reference.data.ctrl[:] = math.sin(2 * math.pi * i * config.timestep)
+        reference.step()
+    assert np.array_equal(unchanged.data.qpos, reference.data.qpos)
+
+
 def test_parameter_rows_are_validated_with_the_field_and_range():
     """Bad input: each channel field names itself and its allowed range."""
     with pytest.raises(ValueError, match=r"density_ratio=0.0 is outside the allowed range"):
         SimParameters(density_ratio=0.0)
     with pytest.raises(ValueError, match=r"supply_voltage=1.2 is outside"):
         SimParameters(supply_voltage=1.2)
+    with pytest.raises(ValueError, match=r"fin_mass_scale=0.0 is outside the allowed range"):
+        SimParameters(fin_mass_scale=0.0)
     with pytest.raises(ValueError, match=r"current must be 3 real numbers"):
         SimParameters(current=(0.1, 0.0))
     with pytest.raises(ValueError, match=r"current=.*each component must be finite"):

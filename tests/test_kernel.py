@@ -107,9 +107,9 @@ def fresh_library():
 # Equivalence of the two backends ------------------------------------------------------
 
 # a parameter-channel row unlike the default in every column: current, density ratio,
-# drag, added-mass and supply-voltage scales
+# drag, added-mass, supply-voltage and fin-mass scales
 MOVING_WATER = SimParameters(current=(0.3, -0.2, 0.1), density_ratio=1.03, drag_scale=1.3,
-                             added_mass_scale=0.8, supply_voltage=0.9).row()
+                             added_mass_scale=0.8, supply_voltage=0.9, fin_mass_scale=1.4).row()
 
 
 @pytest.mark.parametrize("water", ["still", "moving"])

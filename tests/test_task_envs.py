@@ -175,13 +175,15 @@ def test_randomization_draws_within_ranges_reproducibly_and_per_vehicle():
     env = gym.make(duck_env.ENV_ID, randomize=True)
     first = env.reset(seed=3)[1]
     again = env.reset(seed=3)[1]
-    for key in ("water_density", "drag_scale", "added_mass_scale", "supply_voltage"):
+    for key in ("water_density", "drag_scale", "added_mass_scale", "supply_voltage",
+                "fin_mass_scale"):
         assert first[key] == again[key]
         low, high = getattr(ranges, key)
         assert low <= first[key] <= high
     assert np.hypot(*first["water_current"][:2]) <= ranges.current_speed[1]
     row = env.unwrapped.sim.stepper.parameters[0]
     assert row[3] * env.unwrapped.config.rho == pytest.approx(first["water_density"])
+    assert row[7] == first["fin_mass_scale"] != 1.0
     venv = DuckSwimV1VectorEnv(num_envs=3, randomize=True)
     obs, info = venv.reset(seed=7)
     assert len(set(info["drag_scale"].tolist())) == 3
@@ -205,7 +207,8 @@ def test_randomization_off_draws_nothing_and_reports_nominal_water():
     _, info = env.reset(seed=0)
     assert np.array_equal(info["water_current"], np.zeros(3))
     assert info["water_density"] == 1000.0
-    assert (info["drag_scale"], info["added_mass_scale"], info["supply_voltage"]) == (1, 1, 1)
+    assert (info["drag_scale"], info["added_mass_scale"], info["supply_voltage"],
+            info["fin_mass_scale"]) == (1, 1, 1, 1)
 
 
 @pytest.mark.parametrize("bad, message", [

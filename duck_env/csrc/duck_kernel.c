@@ -74,12 +74,18 @@ typedef struct {
   /* hinge angles (shafts, fins) whose |value| > MAX_ANGLE means a stop gave way */
   int nangle;
   const int* angle_qpos;
+  /* the fins' own rigid bodies, for a per-vehicle fin mass (P_fin_mass_scale) */
+  int nmass;
+  const int* mass_row;       /* (M,) row in body_id */
+  const double* mass_inertia;  /* (M, 6, 6) spatial inertia about the body origin, body axes */
+  const double* mass_kg;     /* (M,) kg */
+  const double* mass_com;    /* (M, 3) centre of mass, body frame (m) */
 } duck_tables;
 
 /* Columns of a parameter row, in duck_env.parameters.NAMES order (checked at load). */
 #define DUCK_PARAMETERS(X) \
   X(current_x) X(current_y) X(current_z) X(density_ratio) X(drag_scale) \
-  X(added_mass_scale) X(supply_voltage)
+  X(added_mass_scale) X(supply_voltage) X(fin_mass_scale)
 #define DUCK_PARAM_ENUM(name) P_##name,
 enum { DUCK_PARAMETERS(DUCK_PARAM_ENUM) NPARAM };
 
@@ -205,6 +211,11 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
   const double* current = prm + P_current_x;
   const int moving_water = current[0] != 0.0 || current[1] != 0.0 || current[2] != 0.0;
   double twist[nb][6], inertia[nb][36], ya[nb][nv][6], rate[nb];
+  /* a fin mass of this vehicle's own: k − 1 times each fin's rigid inertia (exactly 0:
+     none of the arithmetic below runs, so k = 1 leaves the physics bit for bit) */
+  const double fin_mass_delta = prm[P_fin_mass_scale] - 1.0;
+  const int extra_mass = fin_mass_delta != 0.0 && t->nmass > 0;
+  double abs_twist[nb][6], abs_accel[nb][6], rigid[nb][6];
   double fin_force_scale[t->nplate > 0 ? t->nplate : 1], fin_slope[t->nplate > 0 ? t->nplate : 1];
   int chain[nb][nv], nchain[nb];
 
@@ -248,6 +259,11 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
     }
     double accel[6], inertial[6], momentum[6], c1[3], c2[3], c3[3];
     motion_to_body(R, arm, bias_world, accel);
+    if (extra_mass) {  /* a rigid body's inertia sees the absolute motion, not the water's */
+      memcpy(abs_twist[b], xi, sizeof xi);
+      memcpy(abs_accel[b], accel, sizeof accel);
+      memset(rigid[b], 0, sizeof rigid[b]);
+    }
     if (moving_water) {  /* motion relative to the water: ξ − (0, U_b), α + (0, ω × U_b) */
       double current_body[3], turn[3];
       to_body(R, current, current_body);
@@ -349,6 +365,31 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
       }
   }
 
+  /* the extra fin mass (duck_env.hydro.extra_fin_mass_loads): Δ R_m in the inertia, and
+     the wrench Δ(−(R α + ξ ×* R ξ) + [c × f_g, f_g]), f_g = m Rᵀ g, on the absolute motion */
+  if (extra_mass) {
+    const double* g = m->opt.gravity;
+    for (int q = 0; q < t->nmass; q++) {
+      const int b = t->mass_row[q];
+      const double* Rm = t->mass_inertia + 36 * q;
+      const double* R = d->xmat + 9 * t->body_id[b];
+      double inertial[6], momentum[6], c1[3], c2[3], c3[3], weight[3], torque[3];
+      mat6_vec(Rm, abs_accel[b], inertial);
+      mat6_vec(Rm, abs_twist[b], momentum);
+      cross(abs_twist[b], momentum, c1);
+      cross(abs_twist[b] + 3, momentum + 3, c2);
+      cross(abs_twist[b], momentum + 3, c3);
+      for (int i = 0; i < 3; i++)  /* Rᵀ g: the i-th column of R dotted with g */
+        weight[i] = t->mass_kg[q] * (g[0] * R[i] + g[1] * R[3 + i] + g[2] * R[6 + i]);
+      cross(t->mass_com + 3 * q, weight, torque);
+      for (int i = 0; i < 3; i++) {
+        rigid[b][i] = fin_mass_delta * (-(inertial[i] + (c1[i] + c2[i])) + torque[i]);
+        rigid[b][3 + i] = fin_mass_delta * (-(inertial[3 + i] + c3[i]) + weight[i]);
+      }
+      for (int k = 0; k < 36; k++) inertia[b][k] += fin_mass_delta * Rm[k];
+    }
+  }
+
   /* buoyancy ρgV along world +z, i.e. the third row of R in body axes */
   for (int q = 0; q < t->nbuoy; q++) {
     const int b = t->buoy_body[q];
@@ -368,6 +409,8 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
   for (int b = 0; b < nb; b++) {
     double w[6];
     for (int k = 0; k < 6; k++) w[k] = drag[6 * b + k] + buoy[6 * b + k] + bias[6 * b + k];
+    if (extra_mass)
+      for (int k = 0; k < 6; k++) w[k] += rigid[b][k];
     for (int c = 0; c < nchain[b]; c++) {
       const int n = chain[b][c];
       const double* Y = jac + (b * nv + n) * 6;
@@ -790,7 +833,8 @@ int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
   X(plate_strip_pos) X(plate_strip_mass) X(plate_chord) X(plate_mass_folded) \
   X(plate_mass_open) X(plate_force_folded) X(joint_slot) X(power_qpos) \
   X(travel_deceleration) X(travel_time) X(travel_gain) X(travel_torque_limit) \
-  X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params) X(nangle) X(angle_qpos)
+  X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params) X(nangle) X(angle_qpos) \
+  X(nmass) X(mass_row) X(mass_inertia) X(mass_kg) X(mass_com)
 #define DUCK_OUTPUTS_FIELDS(X) \
   X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
   X(command_torque_sum) X(completed) X(status) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \

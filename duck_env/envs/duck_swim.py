@@ -466,12 +466,14 @@ class DuckSwimV1Env(DuckSwimEnv):
       any :class:`duck_env.tasks.Task`, which then sets the reward, its ``info`` terms,
       extra observation entries and termination (``docs/extending.md``).
     * ``randomize`` (default ``None``: off): domain randomization, a new water density,
-      current, drag and added-mass coefficients and servo supply voltage every episode
+      current, drag and added-mass coefficients, servo supply voltage and fin mass every
+      episode
       from the env's seeded RNG (``True``: the default ranges of
       :class:`duck_env.randomization.Randomization`, or a ``Randomization`` or a dict of
       its fields); every v1 reset ``info`` reports the episode's ``water_current`` (m/s,
-      world), ``water_density`` (kg/m³), ``drag_scale``, ``added_mass_scale`` and
-      ``supply_voltage``. ``config.current`` sets a steady current for every episode.
+      world), ``water_density`` (kg/m³), ``drag_scale``, ``added_mass_scale``,
+      ``supply_voltage`` and ``fin_mass_scale``. ``config.current`` sets a steady current
+      for every episode.
     * ``config`` may also be a nested dict of :class:`~duck_env.config.DuckConfig` fields
       (``{"mechanism": {"torque_limit": 2.0}}``, as a YAML file gives).
     * ``info`` per mechanism (left, right): ``shaft_angle`` (rad), ``shaft_speed`` (rad/s),
