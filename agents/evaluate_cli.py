@@ -128,7 +128,7 @@ def evaluate_and_report(
                            unit="policy", disable=quiet):
         label, policy = parse_policy_spec(spec, env, name)
         evaluations.append(evaluate(env, policy, episodes=episodes, seed=seed, name=label))
-    noise = env.unwrapped._reset_noise_scale
+    noise = env.unwrapped.reset_noise_scale
     seconds = env.unwrapped.episode_seconds
     env.close()
     table = report_table(evaluations, seconds)

@@ -53,8 +53,8 @@ from duck_env.records import DIVERGED, ERROR_SIZE, MUJOCO_ERROR, RECORD_DTYPES, 
 SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
 BACKENDS = ("auto", "c", "numpy")
 
-_int_p = ctypes.POINTER(ctypes.c_int)
-_double_p = ctypes.POINTER(ctypes.c_double)
+INT_P = ctypes.POINTER(ctypes.c_int)
+DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
 class KernelUnavailable(RuntimeError):
@@ -65,47 +65,47 @@ class KernelFallbackWarning(UserWarning):
     """``auto`` fell back to the NumPy path because the kernel cannot be built."""
 
 
-class _Tables(ctypes.Structure):
+class KernelTables(ctypes.Structure):
     """Mirror of ``duck_tables`` in duck_kernel.c."""
 
     _fields_ = [
         ("nbody", ctypes.c_int), ("npoint", ctypes.c_int), ("nbuoy", ctypes.c_int),
         ("nv", ctypes.c_int),
-        ("body_id", _int_p), ("root_id", _int_p), ("dof_mask", _double_p),
-        ("point_body", _int_p), ("point_pos", _double_p), ("point_k", _double_p),
-        ("point_lift", _double_p),
-        ("buoy_body", _int_p), ("buoy_pos", _double_p), ("buoy_force", _double_p),
-        ("added_mass", _double_p), ("m_address", _int_p),
-        ("npower", ctypes.c_int), ("power_actuator", _int_p), ("power_dof", _int_p),
-        ("tendon_slot", _int_p), ("nslot", ctypes.c_int),
-        ("nthrust", ctypes.c_int), ("thrust_row", _int_p), ("thrust_side", _int_p),
+        ("body_id", INT_P), ("root_id", INT_P), ("dof_mask", DOUBLE_P),
+        ("point_body", INT_P), ("point_pos", DOUBLE_P), ("point_k", DOUBLE_P),
+        ("point_lift", DOUBLE_P),
+        ("buoy_body", INT_P), ("buoy_pos", DOUBLE_P), ("buoy_force", DOUBLE_P),
+        ("added_mass", DOUBLE_P), ("m_address", INT_P),
+        ("npower", ctypes.c_int), ("power_actuator", INT_P), ("power_dof", INT_P),
+        ("tendon_slot", INT_P), ("nslot", ctypes.c_int),
+        ("nthrust", ctypes.c_int), ("thrust_row", INT_P), ("thrust_side", INT_P),
         ("hull_row", ctypes.c_int), ("hull_body", ctypes.c_int),
         ("max_speed", ctypes.c_double),
         ("nplate", ctypes.c_int), ("nstrip", ctypes.c_int),
-        ("plate_row", _int_p), ("plate_qpos", _int_p), ("plate_dof", _int_p),
-        ("point_plate", _int_p), ("plate_strip_pos", _double_p), ("plate_strip_mass", _double_p),
+        ("plate_row", INT_P), ("plate_qpos", INT_P), ("plate_dof", INT_P),
+        ("point_plate", INT_P), ("plate_strip_pos", DOUBLE_P), ("plate_strip_mass", DOUBLE_P),
         ("plate_chord", ctypes.c_double), ("plate_mass_folded", ctypes.c_double),
         ("plate_mass_open", ctypes.c_double), ("plate_force_folded", ctypes.c_double),
-        ("joint_slot", _int_p),
-        ("power_qpos", _int_p), ("travel_deceleration", ctypes.c_double),
+        ("joint_slot", INT_P),
+        ("power_qpos", INT_P), ("travel_deceleration", ctypes.c_double),
         ("travel_time", ctypes.c_double),
         ("travel_gain", ctypes.c_double), ("travel_torque_limit", ctypes.c_double),
         ("travel_back_emf", ctypes.c_double), ("travel_low", ctypes.c_double),
         ("travel_high", ctypes.c_double),
-        ("nparam", ctypes.c_int), ("params", _double_p),
-        ("nangle", ctypes.c_int), ("angle_qpos", _int_p),
-        ("nmass", ctypes.c_int), ("mass_row", _int_p), ("mass_inertia", _double_p),
-        ("mass_kg", _double_p), ("mass_com", _double_p),
+        ("nparam", ctypes.c_int), ("params", DOUBLE_P),
+        ("nangle", ctypes.c_int), ("angle_qpos", INT_P),
+        ("nmass", ctypes.c_int), ("mass_row", INT_P), ("mass_inertia", DOUBLE_P),
+        ("mass_kg", DOUBLE_P), ("mass_com", DOUBLE_P),
     ]
 
 
 def pointer_type(dtype: type) -> type:
     """The ctypes pointer type of a record array of ``dtype``."""
-    return {np.float64: _double_p, np.int32: _int_p, np.uint8: ctypes.POINTER(ctypes.c_ubyte),
+    return {np.float64: DOUBLE_P, np.int32: INT_P, np.uint8: ctypes.POINTER(ctypes.c_ubyte),
             }[dtype]
 
 
-class _Outputs(ctypes.Structure):
+class KernelOutputs(ctypes.Structure):
     """Mirror of ``duck_outputs`` in duck_kernel.c."""
 
     # built from the one field list (duck_env.records.StepOutputs); checked against the
@@ -341,7 +341,7 @@ def _load_library() -> ctypes.CDLL:
         raise KernelUnavailable(
             f"kernel built for MuJoCo {lib.duck_mujoco_version()}, running "
             f"{mujoco.mj_version()}; delete {target}")
-    for name, struct in (("tables", _Tables), ("outputs", _Outputs)):
+    for name, struct in (("tables", KernelTables), ("outputs", KernelOutputs)):
         size = getattr(lib, f"duck_sizeof_{name}")()
         if size != ctypes.sizeof(struct):
             raise KernelUnavailable(f"duck_{name} is {size} bytes in C but "
@@ -356,9 +356,9 @@ def _load_library() -> ctypes.CDLL:
     lib.duck_keep_mujoco_timers(int(keep_mujoco_timers()))
     lib.duck_advance.restype = ctypes.c_int
     lib.duck_advance.argtypes = [
-        ctypes.POINTER(_Tables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), _int_p,
-        ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int, _double_p,
-        ctypes.POINTER(_Outputs),
+        ctypes.POINTER(KernelTables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), INT_P,
+        ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int, DOUBLE_P,
+        ctypes.POINTER(KernelOutputs),
     ]
     return lib
 
@@ -375,7 +375,7 @@ def _check_layout(lib: ctypes.CDLL) -> None:
     lib.duck_field.restype = ctypes.c_int
     lib.duck_field.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(ctypes.c_char_p),
                                ctypes.POINTER(ctypes.c_long)]
-    for which, struct in enumerate((_Tables, _Outputs)):
+    for which, struct in enumerate((KernelTables, KernelOutputs)):
         name, offset = ctypes.c_char_p(), ctypes.c_long()
         count = lib.duck_field(which, -1, ctypes.byref(name), ctypes.byref(offset))
         mirror = [(field, getattr(struct, field).offset) for field, _ in struct._fields_]
@@ -408,7 +408,7 @@ def _check_parameters(lib: ctypes.CDLL) -> None:
                                 f"duck_env.parameters.NAMES {list(parameters.NAMES)}")
 
 
-def pointer(array: np.ndarray, kind=_double_p):
+def pointer(array: np.ndarray, kind=DOUBLE_P):
     """ctypes pointer to a C-contiguous array (the array must outlive its use)."""
     if not array.flags.c_contiguous:
         raise ValueError("the kernel needs C-contiguous arrays")

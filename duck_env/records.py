@@ -2,7 +2,7 @@
 
 :class:`StepOutputs` is the one field list of the records: its fields, in order, are the
 compiled kernel's ``duck_outputs`` struct (``duck_env/csrc/duck_kernel.c``); the ctypes
-mirror (``duck_env.kernel._Outputs``) is built from them with :data:`RECORD_DTYPES`, and
+mirror (``duck_env.kernel.KernelOutputs``) is built from them with :data:`RECORD_DTYPES`, and
 the kernel's load checks the C struct field by field (names and offsets). The status
 codes of ``StepOutputs.status`` and ``ERROR_SIZE`` are checked against the kernel's at
 load too. Also here: the limits that make a state insane (divergence) and the stops'

@@ -355,7 +355,7 @@ class CompiledStepper(Stepper):
                             ("plate_strip_mass", tables.plate_strip_mass)):
             arrays[name] = np.ascontiguousarray(value, dtype=np.float64)
         int_p = ctypes.POINTER(ctypes.c_int)
-        self._tables = kernel._Tables(
+        self._tables = kernel.KernelTables(
             nbody=tables.num_bodies, npoint=len(tables.point_body), nbuoy=len(tables.buoy_body),
             nv=model.nv, npower=2, nslot=NUM_STOPS, nthrust=4,
             hull_row=int(np.searchsorted(tables.body_ids, index.hull_body)),
@@ -366,10 +366,10 @@ class CompiledStepper(Stepper):
             **_travel_fields(self.travel), nparam=NUM_PARAMETERS,
             params=kernel.pointer(self.parameters), nangle=len(self.angle_qpos),
             angle_qpos=kernel.pointer(self.angle_qpos, int_p), nmass=len(tables.mass_row),
-            **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel._double_p)
+            **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel.DOUBLE_P)
                for name, a in arrays.items()},
         )
-        self._outputs = kernel._Outputs(**{
+        self._outputs = kernel.KernelOutputs(**{
             f.name: kernel.pointer(getattr(out, f.name), kernel.pointer_type(
                 RECORD_DTYPES.get(f.name, np.float64)))
             for f in fields(out)

@@ -755,12 +755,12 @@ def test_ctypes_mirrors_match_the_c_structs_field_by_field(monkeypatch):
     check passes) is refused by name and offset."""
     lib = kernel.load_library()
     kernel._check_layout(lib)
-    fields = list(kernel._Tables._fields_)
+    fields = list(kernel.KernelTables._fields_)
     i = next(k for k, (name, _) in enumerate(fields) if name == "travel_gain")
     fields[i - 1], fields[i] = fields[i], fields[i - 1]  # two doubles: the size is unchanged
-    swapped = type("_Tables", (ctypes.Structure,), {"_fields_": fields})
-    assert ctypes.sizeof(swapped) == ctypes.sizeof(kernel._Tables)
-    monkeypatch.setattr(kernel, "_Tables", swapped)
+    swapped = type("KernelTables", (ctypes.Structure,), {"_fields_": fields})
+    assert ctypes.sizeof(swapped) == ctypes.sizeof(kernel.KernelTables)
+    monkeypatch.setattr(kernel, "KernelTables", swapped)
     with pytest.raises(kernel.KernelUnavailable, match="does not match its C struct"):
         kernel._check_layout(lib)
 

@@ -217,7 +217,7 @@ def test_reset_noise_is_small_against_the_vehicles_speed():
     of the paper's slower drive's mean speed, so a noisy start does not coast the hull off
     course; the draws stay inside ± reset_noise_scale."""
     env = gym.make(ENV_ID)
-    scale = env.unwrapped._reset_noise_scale
+    scale = env.unwrapped.reset_noise_scale
     speeds = []
     for seed in range(20):
         env.reset(seed=seed)

@@ -261,7 +261,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         self.model, self.data = self.sim.model, self.sim.data
         self.frame_skip = int(frame_skip)
         self.episode_seconds = float(episode_seconds)
-        self._reset_noise_scale = reset_noise_scale
+        self.reset_noise_scale = reset_noise_scale
         self._exclude_current_positions_from_observation = (
             exclude_current_positions_from_observation
         )
@@ -347,7 +347,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def _reset(self, seed: int | None, options: dict[str, Any] | None):
         super().reset(seed=seed)
         self.sim.reset(*noisy_start(self.sim.config, self.sim.index, self._rest_qpos,
-                                    self.model.nv, self._reset_noise_scale, self.np_random))
+                                    self.model.nv, self.reset_noise_scale, self.np_random))
         water = episode_water(self.config, self.randomization, self.task, 0, self.np_random)
         self.sim.stepper.parameters[0] = water.row()
         task_info = self.task.reset(0, self.np_random)

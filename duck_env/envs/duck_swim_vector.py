@@ -111,7 +111,7 @@ class DuckSwimVectorEnv(VectorEnv):
         self.frame_skip, self.episode_seconds = int(frame_skip), float(episode_seconds)
         self._use_task(task)
         self.randomization: Randomization | None = None  # v1 takes randomize=...
-        self._reset_noise_scale = reset_noise_scale
+        self.reset_noise_scale = reset_noise_scale
         self._include_position = not exclude_current_positions_from_observation
         self.render_mode = None
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -226,7 +226,7 @@ class DuckSwimVectorEnv(VectorEnv):
         """Reset sub-env ``i`` (the vehicle's draws, then the task's); the task's info."""
         batch, rng = self.batch, self._rngs[i]
         self.batch.reset(i, *noisy_start(self.config, batch.index, batch.rest_qpos(),
-                                         batch.model.nv, self._reset_noise_scale, rng))
+                                         batch.model.nv, self.reset_noise_scale, rng))
         water = episode_water(self.config, self.randomization, self.task, i, rng)
         batch.stepper.parameters[i] = water.row()
         task_info = self.task.reset(i, rng)
