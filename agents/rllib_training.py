@@ -80,8 +80,12 @@ def train_rllib(env_id: str = duck_env.ENV_ID, *, address: str | None = None,
     """Train PPO for ``iterations`` RLlib iterations on the cluster at ``address``
     (``None``: a local Ray) and save the results and a checkpoint in ``run_dir``.
     Returns the summary written to ``results.json``."""
-    import ray
-
+    try:
+        import ray
+        import ray.rllib  # noqa: F401
+    except ImportError as error:
+        raise SystemExit(f"duck-train --engine rllib needs Ray RLlib ({error}): "
+                         f"pip install -e \".[rllib]\" -c constraints/cpu.txt") from None
     if iterations < 1:
         raise ValueError(f"iterations must be >= 1, got {iterations}")
     run_dir = Path(run_dir)
