@@ -30,6 +30,5 @@ hyperparams:
   n_epochs: 10
   ent_coef: 0.0
   clip_range: 0.2
-command: duck-train --env randomize=true --run-dir runs/ppo_duckswim_v1_rand_final
-  --no-progress-bar
-num_timesteps: 220000
+command: duck-train --env randomize=true --run-dir runs/ppo_duckswim_v1_rand_fm --no-progress-bar
+num_timesteps: 960000
