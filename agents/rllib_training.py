@@ -61,13 +61,15 @@ def build_config(env_id: str, *, num_env_runners: int, envs_per_runner: int,
 
 
 def runner_placement(algo: Any) -> list[dict[str, Any]]:
-    """Of each remote runner: the Ray node it runs on and its compiled kernel's threads
-    (what Ray's CPU share gave it)."""
+    """Of each remote runner: the Ray node it runs on, its compiled kernel's threads (what
+    Ray's CPU share gave it) and its backend (``numpy`` on a node without a C compiler,
+    many times slower: worth seeing)."""
     def where(runner: Any) -> dict[str, Any]:
         import ray
 
+        stepper = runner.env.unwrapped.batch.stepper
         return {"node": ray.get_runtime_context().get_node_id(),
-                "kernel_threads": runner.env.unwrapped.batch.stepper.num_threads}
+                "kernel_threads": stepper.num_threads, "backend": stepper.backend}
 
     return algo.env_runner_group.foreach_env_runner(where, local_env_runner=False)
 
@@ -88,22 +90,32 @@ def train_rllib(env_id: str = duck_env.ENV_ID, *, address: str | None = None,
                          f"pip install -e \".[rllib]\" -c constraints/cpu.txt") from None
     if iterations < 1:
         raise ValueError(f"iterations must be >= 1, got {iterations}")
+    # checked before a cluster is joined or started
+    config = build_config(env_id, num_env_runners=num_env_runners,
+                          envs_per_runner=envs_per_runner, cpus_per_runner=cpus_per_runner,
+                          env_kwargs=build_env_kwargs(env_kwargs or {}), seed=seed,
+                          hyperparams=hyperparams or {})
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     ray.init(address=address, log_to_driver=False, include_dashboard=False)
     try:
-        config = build_config(env_id, num_env_runners=num_env_runners,
-                              envs_per_runner=envs_per_runner, cpus_per_runner=cpus_per_runner,
-                              env_kwargs=build_env_kwargs(env_kwargs or {}), seed=seed,
-                              hyperparams=hyperparams or {})
+        needed, available = num_env_runners * cpus_per_runner, ray.cluster_resources().get(
+            "CPU", 0.0)
+        if needed > available:  # Ray would leave the runners pending, and wait forever
+            raise ValueError(f"{num_env_runners} runners x {cpus_per_runner} CPUs need "
+                             f"{needed:g} CPUs; the cluster has {available:g}")
         algo = config.build_algo()
         placement = runner_placement(algo)
         threads = [runner["kernel_threads"] for runner in placement]
+        backends = sorted({runner["backend"] for runner in placement})
         nodes = sorted({node["NodeID"] for node in ray.nodes() if node["Alive"]})
         runner_nodes = len({runner["node"] for runner in placement})
         print(f"RLlib PPO on {env_id}: {num_env_runners} runners x {envs_per_runner} envs on "
               f"{runner_nodes} of the cluster's {len(nodes)} node(s), kernel threads per "
-              f"runner {threads}", flush=True)
+              f"runner {threads}, backend {'/'.join(backends)}", flush=True)
+        if "numpy" in backends:
+            print("warning: some runners step on the NumPy backend (no C compiler on their "
+                  "node?): many times slower", flush=True)
         history, start = [], time.perf_counter()
         for iteration in range(1, iterations + 1):
             result = algo.train()
@@ -123,7 +135,7 @@ def train_rllib(env_id: str = duck_env.ENV_ID, *, address: str | None = None,
         summary = {"env_id": env_id, "address": address, "nodes": len(nodes),
                    "runner_nodes": runner_nodes,
                    "num_env_runners": num_env_runners, "envs_per_runner": envs_per_runner,
-                   "kernel_threads": threads, "iterations": history,
+                   "kernel_threads": threads, "backends": backends, "iterations": history,
                    "checkpoint": str(checkpoint)}
         (run_dir / RESULTS_FILE).write_text(json.dumps(summary, indent=2, default=str))
         return summary

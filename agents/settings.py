@@ -6,6 +6,7 @@ Shared by ``duck-train`` (``--env``, ``--hp``, ``--set``) and ``duck-evaluate``
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import yaml
@@ -22,18 +23,29 @@ def parse_assignment(text: str) -> tuple[list[str], Any]:
     path = [part for part in key.strip().split(".") if part]
     if not path:
         raise ValueError(f"empty key in {text!r}")
-    return path, as_number(yaml.safe_load(value)) if value.strip() else None
+    return path, numbers_in(yaml.safe_load(value)) if value.strip() else None
+
+
+def numbers_in(value: Any) -> Any:
+    """``value`` (a YAML document: dicts, lists, scalars) with every string that spells a
+    number (``"3e-4"``, which PyYAML's YAML 1.1 reads as a string) made a float."""
+    if isinstance(value, dict):
+        return {key: numbers_in(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [numbers_in(item) for item in value]
+    return as_number(value)
 
 
 def as_number(value: Any) -> Any:
     """``value``, or the float a string such as ``"3e-4"`` spells (PyYAML reads YAML 1.1,
     where an exponent needs a dot: ``3.0e-4``)."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
+    if isinstance(value, str) and _EXPONENT_FORM.fullmatch(value.strip()):
+        return float(value)
     return value
+
+
+# what YAML 1.2 reads as a float but YAML 1.1 (PyYAML) as a string: 1e-3, 3E+5, -2.5e-4
+_EXPONENT_FORM = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)[eE][+-]?\d+")
 
 
 def set_path(config: dict, path: list[str], value: Any) -> None:

@@ -30,9 +30,10 @@ from duck_env.tasks import HoldHeading, ReachWaypoint
 class HeadingController(SinusoidalPolicy):
     """Proportional steering through the stroke-amplitude difference.
 
-    The heading error comes from the observation's task entries: (sin e, cos e) on
-    ``DuckHeading-v1``; on ``DuckWaypoint-v1`` e is the target's bearing in the hull frame,
-    atan2(left, forward), so the controller points the vehicle at the target.
+    The heading error comes from the observation's task entries (sin e, cos e): on
+    ``DuckHeading-v1`` e is the commanded heading less the hull's, on ``DuckWaypoint-v1``
+    the target's bearing less the hull's heading, so the controller points the vehicle at
+    the target.
 
     Args:
         env: a DuckHeading-v1 or DuckWaypoint-v1 env (single, Gymnasium vector or SB3).

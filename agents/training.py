@@ -67,7 +67,13 @@ from agents.safe_policy import (
     WEIGHTS_FILE,
     has_safe_files,
 )
-from agents.settings import as_number, build_env_kwargs, parse_assignment, set_path
+from agents.settings import (
+    as_number,
+    build_env_kwargs,
+    numbers_in,
+    parse_assignment,
+    set_path,
+)
 
 COMMON_DEFAULTS: dict[str, Any] = {
     "env_id": duck_env.ENV_ID,
@@ -166,6 +172,7 @@ def resolve_config(
         file_cfg = yaml.safe_load(Path(yaml_path).read_text()) or {}
         if not isinstance(file_cfg, dict):
             raise ValueError(f"{yaml_path}: expected a mapping at the top level")
+        file_cfg = numbers_in(file_cfg)  # 1e-3 is a string to YAML 1.1
     chosen = algo or file_cfg.get("algo") or "ppo"
     config = default_config(chosen)
     # the env's own defaults (as the zoo keeps hyperparameters per env), below the file's

@@ -95,7 +95,7 @@ class KernelTables(ctypes.Structure):
         ("nparam", ctypes.c_int), ("params", DOUBLE_P),
         ("nangle", ctypes.c_int), ("angle_qpos", INT_P),
         ("nmass", ctypes.c_int), ("mass_row", INT_P), ("mass_inertia", DOUBLE_P),
-        ("mass_kg", DOUBLE_P), ("mass_com", DOUBLE_P),
+        ("mass_kg", DOUBLE_P), ("mass_com", DOUBLE_P), ("gravity", DOUBLE_P),
     ]
 
 

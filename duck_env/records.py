@@ -27,7 +27,7 @@ RECORD_DTYPES = {"completed": np.int32, "status": np.uint8, "error": np.uint8}
 # a shaft or fin angle beyond ±MAX_ANGLE (rad) that a stop gave way (the C kernel's too).
 DIVERGENCE_SPEED = 1e3
 MAX_ANGLE = float(np.pi)
-# StepOutputs.status values besides 0: the state went insane, or MuJoCo raised (C only)
+# StepOutputs.status values besides 0: the state went insane, or MuJoCo raised
 DIVERGED, MUJOCO_ERROR = 1, 2
 
 
@@ -109,7 +109,7 @@ class StepOutputs:
     command: np.ndarray  # (N, 2) servo command the drive applied in the last substep
     fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
     hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
-    error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim (C)
+    error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim
 
     @classmethod
     def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:

@@ -2,9 +2,10 @@
 
 Per simulation and substep both run ``mj_step1`` → water loads → ``mj_factorM`` →
 ``mj_step2`` → divergence check, and leave the same per-simulation records in a
-:class:`StepOutputs`: the hydrodynamic state of the last substep, the summed shaft power
-and substep count of the call, the divergence flag, and a snapshot of the fields the envs
-read (so a batch of envs reads contiguous arrays instead of N ``MjData``).
+:class:`StepOutputs` (:mod:`duck_env.records`): the hydrodynamic state of the last
+substep, the summed shaft power and substep count of the call, the status (diverged,
+MuJoCo error), and a snapshot of the fields the envs read (so a batch of envs reads
+contiguous arrays instead of N ``MjData``).
 
 * :class:`NumpyStepper` runs :func:`duck_env.hydro.hydrodynamic_loads`, the reference
   physics, once per substep for all active simulations;
@@ -351,6 +352,7 @@ class CompiledStepper(Stepper):
                             ("added_mass", tables.added_mass),
                             ("mass_inertia", tables.mass_inertia),
                             ("mass_kg", tables.mass_kg), ("mass_com", tables.mass_com),
+                            ("gravity", tables.gravity),
                             ("plate_strip_pos", tables.plate_strip_pos),
                             ("plate_strip_mass", tables.plate_strip_mass)):
             arrays[name] = np.ascontiguousarray(value, dtype=np.float64)

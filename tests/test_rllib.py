@@ -25,9 +25,23 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
+def _ray_running() -> bool:
+    """A Ray node (its raylet process) runs on this machine."""
+    for comm in Path("/proc").glob("[0-9]*/comm"):
+        try:
+            if comm.read_text().strip() == "raylet":
+                return True
+        except OSError:  # the process ended meanwhile
+            continue
+    return False
+
+
 @pytest.fixture
 def two_node_cluster(tmp_path):
-    """A head node and a worker node, one CPU each, on 127.0.0.1; ``ray stop`` after."""
+    """A head node and a worker node, one CPU each, on 127.0.0.1; ``ray stop`` after
+    (which stops every Ray process on the machine: skipped where one already runs)."""
+    if _ray_running():
+        pytest.skip("a Ray node already runs on this machine; `ray stop` would stop it")
     port = _free_port()
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
     common = ["--node-ip-address=127.0.0.1", "--num-cpus=1", "--disable-usage-stats"]
@@ -56,7 +70,7 @@ def test_ppo_trains_on_a_two_node_cluster_one_kernel_thread_per_runner(two_node_
         check=True, timeout=600, env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"})
     summary = json.loads((run_dir / "results.json").read_text())
     assert summary["nodes"] == 2 and summary["runner_nodes"] == 2
-    assert summary["kernel_threads"] == [1, 1]
+    assert summary["kernel_threads"] == [1, 1] and summary["backends"] == ["c"]
     history = summary["iterations"]
     assert [row["iteration"] for row in history] == [1, 2, 3]
     assert history[-1]["env_steps"] >= 600

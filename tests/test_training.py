@@ -41,7 +41,12 @@ def test_config_precedence(tmp_path):
     assert resolve_config("sac")["hyperparams"]["learning_starts"] == 10_000
     with pytest.raises(ValueError, match="unknown DuckConfig"):
         resolve_config(None, None, None, ["env_kwargs.config.bogus=1"])
-    # 3e-4 is a string to YAML 1.1 (PyYAML) but a number to the person who typed it
+    # 3e-4 is a string to YAML 1.1 (PyYAML) but a number to the person who typed it, in a
+    # flag or anywhere in a YAML file
+    path.write_text("hyperparams:\n  ent_coef: 1e-3\nenv_kwargs:\n  ctrl_cost_weight: 2e-3\n")
+    from_file = resolve_config(None, path)
+    assert from_file["hyperparams"]["ent_coef"] == 1e-3
+    assert from_file["env_kwargs"]["ctrl_cost_weight"] == 2e-3
     assert resolve_config("ppo", assignments=["hyperparams.learning_rate=3e-4"])[
         "hyperparams"]["learning_rate"] == 3e-4
     assert learning_rate_schedule("3e-4") == 3e-4

@@ -192,12 +192,13 @@ def test_disabled_autoreset_leaves_resets_to_the_caller():
     for _ in range(5):
         *_, truncated, info = venv.step(np.full((2, 2), 0.5))
     assert truncated.all()
-    *_, truncated, info = venv.step(np.full((2, 2), 0.5))  # no reset by itself
+    last, _, _, truncated, info = venv.step(np.full((2, 2), 0.5))  # no reset by itself
     assert truncated.all() and info["time"] == pytest.approx([0.12, 0.12])
     kept = venv.batch.outputs.qpos[1].copy()
     obs, info = venv.reset(seed=[7, 99], options={"reset_mask": np.array([True, False])})
     assert info["time"][0] == 0.0 and info["_time"].tolist() == [True, False]
     assert np.array_equal(venv.batch.outputs.qpos[1], kept)
+    assert np.array_equal(obs[1], last[1])  # the sub-env not reset keeps its observation
     single = gym.make(ENV_ID, episode_seconds=0.1)
     single_obs, _ = single.reset(seed=7)
     assert np.array_equal(obs[0], single_obs)

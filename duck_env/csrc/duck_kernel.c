@@ -80,6 +80,7 @@ typedef struct {
   const double* mass_inertia;  /* (M, 6, 6) spatial inertia about the body origin, body axes */
   const double* mass_kg;     /* (M,) kg */
   const double* mass_com;    /* (M, 3) centre of mass, body frame (m) */
+  const double* gravity;     /* (3,) world (m/s²), as the NumPy tables hold it */
 } duck_tables;
 
 /* Columns of a parameter row, in duck_env.parameters.NAMES order (checked at load). */
@@ -119,7 +120,7 @@ typedef struct {
 
 #define ERROR_SIZE 256
 #define DIVERGED 1
-#define MAX_ANGLE 3.141592653589793  /* rad; duck_env.stepping.MAX_ANGLE */
+#define MAX_ANGLE 3.141592653589793  /* rad; duck_env.records.MAX_ANGLE */
 #define MUJOCO_ERROR 2
 
 /* MuJoCo reports fatal errors (e.g. an arena overflow) through mju_user_error, whose
@@ -368,7 +369,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
   /* the extra fin mass (duck_env.hydro.extra_fin_mass_loads): Δ R_m in the inertia, and
      the wrench Δ(−(R α + ξ ×* R ξ) + [c × f_g, f_g]), f_g = m Rᵀ g, on the absolute motion */
   if (extra_mass) {
-    const double* g = m->opt.gravity;
+    const double* g = t->gravity;
     for (int q = 0; q < t->nmass; q++) {
       const int b = t->mass_row[q];
       const double* Rm = t->mass_inertia + 36 * q;
@@ -643,6 +644,36 @@ static void run_chunk(const duck_chunk* c) {
   }
 }
 
+/* MuJoCo's profiling timers: mjcb_time, which MuJoCo's Python bindings always set, costs a
+   few clock reads per stage of every mj_step (about 10 % of a substep here). While
+   duck_advance runs they are paused for the whole process (counted, for calls from
+   several threads), unless duck_keep_mujoco_timers(1) (DUCK_ENV_MUJOCO_TIMERS=1). MuJoCo
+   loads mjcb_time once per use, so another thread stepping meanwhile only misses (or
+   misreads) its own timer figures; the physics never reads them. */
+static pthread_mutex_t timer_lock = PTHREAD_MUTEX_INITIALIZER;
+static int timer_users = 0;
+static mjfTime paused_timer = NULL;
+static _Atomic int keep_timers = 0;
+void duck_keep_mujoco_timers(int keep) { atomic_store(&keep_timers, keep != 0); }
+
+static int pause_timers(void) {
+  if (atomic_load(&keep_timers)) return 0;
+  pthread_mutex_lock(&timer_lock);
+  if (timer_users++ == 0) {
+    paused_timer = mjcb_time;
+    mjcb_time = NULL;
+  }
+  pthread_mutex_unlock(&timer_lock);
+  return 1;
+}
+
+static void resume_timers(int paused) {
+  if (!paused) return;
+  pthread_mutex_lock(&timer_lock);
+  if (--timer_users == 0) mjcb_time = paused_timer;
+  pthread_mutex_unlock(&timer_lock);
+}
+
 /* A persistent pool of worker threads: starting threads, or waking sleeping ones, costs
    ~50 µs a call on a VM, so workers spin briefly for the next call before sleeping, and
    the caller spins for their results. One call uses the pool at a time (others run on
@@ -674,6 +705,11 @@ static struct {
 static unsigned long long worker_seen[MAX_WORKERS];  /* call word at each worker's start */
 
 static void pool_after_fork(void) {
+  /* a fork from a thread other than the one stepping: the child has no kernel call, so
+     no paused timer either (restore it) and no lock holder */
+  pthread_mutex_init(&timer_lock, NULL);
+  if (timer_users > 0) mjcb_time = paused_timer;
+  timer_users = 0;
   pthread_mutex_init(&pool.call, NULL);
   pthread_mutex_init(&pool.lock, NULL);
   pthread_cond_init(&pool.start, NULL);
@@ -725,36 +761,6 @@ static int pool_reserve(int n) {
 
 static pthread_once_t fork_once = PTHREAD_ONCE_INIT;
 static void register_fork_handler(void) { pthread_atfork(NULL, NULL, pool_after_fork); }
-
-/* MuJoCo's profiling timers: mjcb_time, which MuJoCo's Python bindings always set, costs a
-   few clock reads per stage of every mj_step (about 10 % of a substep here). While
-   duck_advance runs they are paused for the whole process (counted, for calls from
-   several threads), unless duck_keep_mujoco_timers(1) (DUCK_ENV_MUJOCO_TIMERS=1). MuJoCo
-   loads mjcb_time once per use, so another thread stepping meanwhile only misses (or
-   misreads) its own timer figures; the physics never reads them. */
-static pthread_mutex_t timer_lock = PTHREAD_MUTEX_INITIALIZER;
-static int timer_users = 0;
-static mjfTime paused_timer = NULL;
-static _Atomic int keep_timers = 0;
-void duck_keep_mujoco_timers(int keep) { atomic_store(&keep_timers, keep != 0); }
-
-static int pause_timers(void) {
-  if (atomic_load(&keep_timers)) return 0;
-  pthread_mutex_lock(&timer_lock);
-  if (timer_users++ == 0) {
-    paused_timer = mjcb_time;
-    mjcb_time = NULL;
-  }
-  pthread_mutex_unlock(&timer_lock);
-  return 1;
-}
-
-static void resume_timers(int paused) {
-  if (!paused) return;
-  pthread_mutex_lock(&timer_lock);
-  if (--timer_users == 0) mjcb_time = paused_timer;
-  pthread_mutex_unlock(&timer_lock);
-}
 
 /* Advance simulations ids[0..nids) by nsub substeps on up to nthread threads (the
    caller's included) and snapshot them. nsub = 0 only snapshots. datas[i] is the MjData
@@ -834,7 +840,7 @@ int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
   X(plate_mass_open) X(plate_force_folded) X(joint_slot) X(power_qpos) \
   X(travel_deceleration) X(travel_time) X(travel_gain) X(travel_torque_limit) \
   X(travel_back_emf) X(travel_low) X(travel_high) X(nparam) X(params) X(nangle) X(angle_qpos) \
-  X(nmass) X(mass_row) X(mass_inertia) X(mass_kg) X(mass_com)
+  X(nmass) X(mass_row) X(mass_inertia) X(mass_kg) X(mass_com) X(gravity)
 #define DUCK_OUTPUTS_FIELDS(X) \
   X(jacobian) X(drag) X(buoyancy) X(added_mass_bias) X(added_mass_scale) X(power_sum) \
   X(command_torque_sum) X(completed) X(status) X(time) X(qpos) X(qvel) X(qacc) X(xpos) \

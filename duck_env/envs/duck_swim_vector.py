@@ -181,6 +181,8 @@ class DuckSwimVectorEnv(VectorEnv):
         rows = slice(None) if mask is None else mask
         self._autoreset[rows] = False
         obs = self._observe()
+        if mask is not None:  # the sub-envs not reset keep their last observation
+            obs = np.where(mask[:, None], obs, self._last_obs)
         self._last_obs[rows] = obs[rows]
         n = self.num_envs
         electrical = np.zeros((n, 2)) if self.version >= 1 else None

@@ -83,8 +83,10 @@ class Task:
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """``(reward (n,), terms)`` of one control step; each term is (n,). The envs call
-        it once per step (and once at reset, for the terms' names), so a task may advance
-        per-step state here."""
+        it once per step, and at every reset for the terms' names: for the whole batch, so
+        also for the vehicles a masked vector-env reset leaves running. A task may
+        advance per-step state here if that state is a function of the vehicle's pose
+        (as ReachWaypoint's distance to the target), which such a call leaves as it was."""
         raise NotImplementedError
 
     def info(self, step: StepResult) -> dict[str, np.ndarray]:
