@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import duck_env
-from agents.settings import as_number, build_env_kwargs, parse_assignment, set_path
+from agents.settings import build_env_kwargs, parse_assignment, set_path
 
 RESULTS_FILE = "results.json"
 
@@ -165,7 +165,7 @@ def main(argv: list[str] | None = None) -> None:
     hyperparams: dict[str, Any] = {}
     for text in args.hp:
         path, value = parse_assignment(text)
-        hyperparams[".".join(path)] = as_number(value)
+        hyperparams[".".join(path)] = value  # parse_assignment reads 3e-4 as a number
     env_kwargs: dict[str, Any] = {}
     for text in args.env:
         path, value = parse_assignment(text)

@@ -195,6 +195,14 @@ def test_a_sagging_supply_scales_stall_torque_and_no_load_speed(backend):
     np.testing.assert_allclose(out.actuator_force[0], 0.0, atol=1e-12)
 
 
+def _drive(sim: DuckSim, substeps: int) -> None:
+    """Reset ``sim`` and drive both shafts with the paper's torque sinusoid (t0 = 1 s)."""
+    sim.reset()
+    for i in range(substeps):
+        sim.data.ctrl[:] = math.sin(2 * math.pi * i * sim.config.timestep)
+        sim.step()
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("current", [0.0, 0.05])
 def test_a_fin_mass_scale_is_a_vehicle_with_heavier_fins(backend, current):
@@ -218,29 +226,17 @@ def test_a_fin_mass_scale_is_a_vehicle_with_heavier_fins(backend, current):
     for sim in (heavier, nominal):
         sim.stepper.parameters[0] = water.row()
     for sim in (scaled, heavier, nominal):
-        sim.reset()
-    for i in range(int(round(1.0 / config.timestep))):
-        command = math.sin(2 * math.pi * i * config.timestep)
-        for sim in (scaled, heavier, nominal):
-            sim.data.ctrl[:] = command
-            sim.step()
+        _drive(sim, int(round(1.0 / config.timestep)))
     np.testing.assert_allclose(scaled.data.qpos, heavier.data.qpos, rtol=0, atol=1e-8)
     np.testing.assert_allclose(scaled.data.qvel, heavier.data.qvel, rtol=0, atol=1e-5)
     assert np.abs(nominal.data.qpos - heavier.data.qpos).max() > 1e-5
     assert np.abs(nominal.data.qvel - heavier.data.qvel).max() > 1e-2
-    unchanged = DuckSim(config, backend=backend)
+    unchanged, reference = DuckSim(config, backend=backend), DuckSim(config, backend=backend)
     unchanged.stepper.parameters[0] = SimParameters(current=water.current,
                                                     fin_mass_scale=1.0).row()
-    unchanged.reset()
-    for i in range(50):
-        unchanged.data.ctrl[:] = math.sin(2 * math.pi * i * config.timestep)
-        unchanged.step()
-    reference = DuckSim(config, backend=backend)
     reference.stepper.parameters[0] = water.row()
-    reference.reset()
-    for i in range(50):
-        reference.data.ctrl[:] = math.sin(2 * math.pi * i * config.timestep)
-        reference.step()
+    for sim in (unchanged, reference):
+        _drive(sim, 50)
     assert np.array_equal(unchanged.data.qpos, reference.data.qpos)
 
 

@@ -195,6 +195,19 @@ static void add_axis_damping(double* D, const double* p, int k, double s) {
   D[6 * (3 + k) + 3 + k] += s;
 }
 
+/* The pieces of a body-fixed spatial inertia S's velocity-product wrench
+   -(S α + ξ ×* S ξ), ξ ×* Sξ = [ω × τ + v × f, ω × f] with Sξ = [τ, f]: S α, S ξ and the
+   three cross products (added mass and the extra fin mass alike). */
+static void inertia_products(const double* S, const double* xi, const double* accel,
+                             double* inertial, double* momentum, double* c1, double* c2,
+                             double* c3) {
+  mat6_vec(S, accel, inertial);
+  mat6_vec(S, xi, momentum);
+  cross(xi, momentum, c1);          /* ω × τ */
+  cross(xi + 3, momentum + 3, c2);  /* v × f */
+  cross(xi, momentum + 3, c3);      /* ω × f */
+}
+
 static double sign(double x) { return (x > 0.0) - (x < 0.0); }
 
 /* Water loads of one simulation after mj_step1: writes qfrc_applied, adds the added mass
@@ -275,11 +288,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
     memcpy(twist[b], xi, sizeof xi);
     /* added-mass velocity-product wrench -(S α_bias + ξ ×* S ξ) */
     const double* S = t->added_mass + 36 * b;
-    mat6_vec(S, accel, inertial);
-    mat6_vec(S, twist[b], momentum);
-    cross(twist[b], momentum, c1);          /* ω × τ */
-    cross(twist[b] + 3, momentum + 3, c2);  /* v × f */
-    cross(twist[b], momentum + 3, c3);      /* ω × f */
+    inertia_products(S, twist[b], accel, inertial, momentum, c1, c2, c3);
     if (t->nplate == 0) {
       for (int i = 0; i < 3; i++) {
         bias[6 * b + i] = -(scale[b] * (inertial[i] + c1[i] + c2[i]));
@@ -375,11 +384,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
       const double* Rm = t->mass_inertia + 36 * q;
       const double* R = d->xmat + 9 * t->body_id[b];
       double inertial[6], momentum[6], c1[3], c2[3], c3[3], weight[3], torque[3];
-      mat6_vec(Rm, abs_accel[b], inertial);
-      mat6_vec(Rm, abs_twist[b], momentum);
-      cross(abs_twist[b], momentum, c1);
-      cross(abs_twist[b] + 3, momentum + 3, c2);
-      cross(abs_twist[b], momentum + 3, c3);
+      inertia_products(Rm, abs_twist[b], abs_accel[b], inertial, momentum, c1, c2, c3);
       for (int i = 0; i < 3; i++)  /* Rᵀ g: the i-th column of R dotted with g */
         weight[i] = t->mass_kg[q] * (g[0] * R[i] + g[1] * R[3 + i] + g[2] * R[6 + i]);
       cross(t->mass_com + 3 * q, weight, torque);

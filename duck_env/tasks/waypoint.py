@@ -87,24 +87,18 @@ class ReachWaypoint(Task):
         """Target minus hull origin (n, 2), world axes (m)."""
         return self.target - outputs.xpos[:, index.hull_body, :2]
 
-    def bearing_error(self, outputs, index) -> np.ndarray:
-        """e (n,) (rad, in [−π, π)): the target's bearing from the hull minus the hull's
-        heading."""
-        offset = self._offset(outputs, index)
-        bearing = np.arctan2(offset[:, 1], offset[:, 0])
-        return wrap_angle(bearing - hull_heading(outputs, index))
-
     def observation(self, outputs, index) -> np.ndarray:
-        error = self.bearing_error(outputs, index)
-        distance = np.hypot(*self._offset(outputs, index).T)
+        offset = self._offset(outputs, index)
+        # e: the target's bearing from the hull less the hull's heading, in [−π, π)
+        error = wrap_angle(np.arctan2(offset[:, 1], offset[:, 0]) - hull_heading(outputs, index))
         return np.stack([np.sin(error), np.cos(error),
-                         np.minimum(distance, MAX_TARGET_DISTANCE)], axis=-1)
+                         np.minimum(horizontal_distance(offset), MAX_TARGET_DISTANCE)], axis=-1)
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, MAX_TARGET_DISTANCE])
 
     def rewards(self, step: StepResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        distance = np.hypot(*self._offset(step.outputs, step.index).T)
+        distance = horizontal_distance(self._offset(step.outputs, step.index))
         dt = 1.0 if step.dt is None else step.dt
         progress = self.progress_weight * (self.distance - distance) / dt
         self.distance[:] = distance
@@ -119,3 +113,8 @@ class ReachWaypoint(Task):
 
     def terminated(self, step: StepResult) -> np.ndarray:
         return self.distance < self.arrival_radius
+
+
+def horizontal_distance(offset: np.ndarray) -> np.ndarray:
+    """Length (n,) of horizontal offsets (n, 2) (m)."""
+    return np.hypot(offset[:, 0], offset[:, 1])
