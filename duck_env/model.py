@@ -17,8 +17,6 @@ count drag twice; :mod:`duck_env.hydro` supplies all hydrodynamic and buoyancy f
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -54,26 +52,6 @@ class ModelIndex:
     buffer_tendons: np.ndarray  # buffer block: lower limit of the fins' mean angle
     actuators: np.ndarray
 
-    @functools.cached_property
-    def selectors(self) -> dict[str, slice | np.ndarray]:
-        """Each address array above as a slice where its addresses are evenly spaced
-        (left < right), else as itself: basic indexing is several times faster than an
-        index array, which counts in a single env's every step. A slice gives a view, so
-        copy what must not alias the records."""
-        return {field.name: as_selector(getattr(self, field.name))
-                for field in dataclasses.fields(self)
-                if isinstance(getattr(self, field.name), np.ndarray)}
-
-
-def as_selector(addresses: np.ndarray) -> slice | np.ndarray:
-    """``addresses`` (k,) as the slice that picks the same entries, if they are evenly
-    spaced and increasing, else unchanged."""
-    steps = np.diff(addresses)
-    if len(addresses) and (steps > 0).all() and (steps == (steps[0] if len(steps) else 1)).all():
-        step = int(steps[0]) if len(steps) else 1
-        return slice(int(addresses[0]), int(addresses[-1]) + 1, step)
-    return addresses
-
 
 def _solref(timeconst: float, dampratio: float) -> list[float]:
     return [timeconst, dampratio]
@@ -95,8 +73,11 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
     opt.gravity = [0.0, 0.0, -cfg.gravity]
     opt.density = 0.0
     opt.viscosity = 0.0
-    # No contacts in the model; a NaN must reach our divergence check, not be reset away.
-    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    # No contacts in the model; a NaN must reach our divergence check, not be reset away;
+    # and no constraint islands: the vehicle is one kinematic tree, so its constraints
+    # form one island anyway, and finding it cost ~3 % of a substep (results unchanged)
+    disable = mujoco.mjtDisableBit
+    opt.disableflags |= disable.mjDSBL_CONTACT | disable.mjDSBL_AUTORESET | disable.mjDSBL_ISLAND
     _add_visuals(spec)
 
     hull_cfg, mech, stops = cfg.hull, cfg.mechanism, cfg.stops

@@ -1,11 +1,11 @@
-"""The DuckSwim observation vector, for one simulation or a batch (leading axes ``...``)."""
+"""The DuckSwim observation vector: its layout and bounds (the envs read it off their
+records through :class:`duck_env.envs.readout.Readout`)."""
 
 from __future__ import annotations
 
 import numpy as np
 from gymnasium import spaces
 
-from duck_env.model import ModelIndex
 from duck_env.records import DIVERGENCE_SPEED
 
 # Name -> (start, stop) in the observation without the hull position; with it, add 3.
@@ -24,38 +24,6 @@ def observation_structure(include_position: bool) -> dict[str, slice]:
     if include_position:
         out = {"hull_position": slice(0, 3), **out}
     return out
-
-
-def observation(
-    index: ModelIndex, qpos: np.ndarray, qvel: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
-    include_position: bool,
-) -> np.ndarray:
-    """Observation (..., 18 or 21) from ``qpos`` (..., nq), ``qvel`` (..., nv) and the
-    bodies' ``xpos`` (..., nbody, 3) and ``xmat`` (..., nbody, 9) of MuJoCo data."""
-    lead = qpos.shape[:-1]
-    offset = 3 if include_position else 0
-    # filled in place, part by part: a single env calls this every 20 ms, and one
-    # concatenate of seven gathered parts costs more than the assignments
-    obs = np.empty(lead + (SIZE + offset,))
-    if include_position:
-        obs[..., 0:3] = xpos[..., index.hull_body, :]
-    if index.hull_free:
-        rot = xmat[..., index.hull_body, :].reshape(lead + (3, 3))
-        obs[..., offset:offset + 4] = qpos[..., 3:7]
-        # free-joint linear velocity is in world axes, angular velocity in the body frame;
-        # Rᵀv as a ufunc sum: a batched matmul would call BLAS, whose threads then spin
-        # against the kernel's for the two cores
-        obs[..., offset + 4:offset + 7] = (qvel[..., 0:3, None] * rot).sum(axis=-2)
-        obs[..., offset + 7:offset + 10] = qvel[..., 3:6]
-    else:
-        obs[..., offset] = 1.0
-        obs[..., offset + 1:offset + 10] = 0.0
-    pick = index.selectors
-    obs[..., offset + 10:offset + 12] = qpos[..., pick["shaft_qpos"]]
-    obs[..., offset + 12:offset + 14] = qvel[..., pick["shaft_dof"]]
-    obs[..., offset + 14:offset + 16] = qpos[..., pick["fin_a_qpos"]]
-    obs[..., offset + 16:offset + 18] = qvel[..., pick["fin_a_dof"]]
-    return obs
 
 
 def observation_space(include_position: bool, episode_seconds: float) -> spaces.Box:

@@ -11,6 +11,7 @@ slots in ``StepOutputs.stop``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -110,6 +111,43 @@ class StepOutputs:
     fin_force: np.ndarray  # (N, 2) fin-pair thrust of the last substep (N); 0 if none ran
     hull_drag: np.ndarray  # (N,) hull axial drag of the last substep (N); 0 if none ran
     error: np.ndarray  # (N, 256) uint8: MuJoCo's error message if one stopped the sim
+
+    def __post_init__(self) -> None:
+        # the float64 records live in one block, field after field, each a C-contiguous
+        # (N, ...) view: a read-out of many entries (observation, info) is then one
+        # gather at precomputed positions (:meth:`positions`) instead of an array
+        # operation per entry. Arrays given that are not the block's views are copied in.
+        names = [f.name for f in dataclasses.fields(self) if f.name not in RECORD_DTYPES]
+        arrays = [getattr(self, name) for name in names]
+        block = getattr(self, "block", None)
+        if block is not None and all(a.base is block for a in arrays):
+            return
+        sizes = [a.size for a in arrays]
+        block = np.empty(sum(sizes))
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.offsets = {}
+        for name, array, start, stop in zip(names, arrays, offsets, offsets[1:], strict=False):
+            view = block[start:stop].reshape(array.shape)
+            view[...] = array
+            setattr(self, name, view)
+            self.offsets[name] = int(start)
+        self.block = block
+
+    def positions(self, name: str) -> np.ndarray:
+        """Positions in :attr:`block` of float64 record ``name``, shaped like it (N, ...):
+        ``block[positions(name)[rows, ...]]`` equals ``getattr(self, name)[rows, ...]``."""
+        shape = getattr(self, name).shape
+        return self.offsets[name] + np.arange(int(np.prod(shape))).reshape(shape)
+
+    def __deepcopy__(self, memo: dict) -> StepOutputs:
+        # field by field (deepcopy would copy each view on its own), then into a new block
+        copied = type(self)(**{f.name: getattr(self, f.name).copy()
+                               for f in dataclasses.fields(self)})
+        memo[id(self)] = copied
+        return copied
+
+    def __reduce__(self):
+        return type(self), tuple(getattr(self, f.name) for f in dataclasses.fields(self))
 
     @classmethod
     def allocate(cls, model: mujoco.MjModel, tables: HydroTables, num_sims: int) -> StepOutputs:

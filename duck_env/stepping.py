@@ -88,9 +88,10 @@ class Stepper:
         # the hinge angles the divergence check bounds (shafts and fins)
         self.angle_qpos = np.concatenate([index.shaft_qpos, index.fin_a_qpos,
                                           index.fin_b_qpos]).astype(np.int32)
-        # a substep has run since the simulation's reset and it has not diverged, so its
-        # hydrodynamic records are meaningful
-        self.fresh = np.zeros(len(datas), dtype=bool)
+        # each simulation's clock at its reset: a substep has run since while its clock
+        # differs (every completed substep advances it), which :attr:`fresh` reads
+        self._reset_time = self.outputs.time.copy()
+        self._none_flagged = bytes(len(datas))  # status of a batch none of which is flagged
 
     def advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None = None,
                 hydrodynamics: bool = True) -> None:
@@ -106,25 +107,31 @@ class Stepper:
             if ctrl.shape != (len(self.datas), self.model.nu):
                 raise ValueError(f"ctrl must have shape {(len(self.datas), self.model.nu)}, "
                                  f"got {ctrl.shape}")
-        out = self.outputs
-        diverged = out.status
-        flagged = diverged.copy() if diverged.any() else None  # not stepped, raised before
+        diverged = self.outputs.status
+        # (a bytes comparison: a single env calls this every step, and .any() costs more)
+        flagged = diverged.copy() if diverged.tobytes() != self._none_flagged else None
         self._advance(ids, int(nsub), ctrl, hydrodynamics)
-        if ids is None:
-            np.logical_or(self.fresh, out.completed > 0, out=self.fresh)
-        else:
-            self.fresh[ids] |= out.completed[ids] > 0
-        if diverged.any():  # (a diverged simulation's loads are not fresh)
-            self.fresh &= diverged == 0
+        if diverged.tobytes() != self._none_flagged:
             self._raise_new_errors(np.arange(len(self.datas)) if ids is None else ids, flagged)
+
+    @property
+    def fresh(self) -> np.ndarray:
+        """Bool per simulation: a substep has run since its reset (or :meth:`mark_stale`)
+        and it has not diverged, so its hydrodynamic records are meaningful."""
+        out = self.outputs
+        return (out.time != self._reset_time) & (out.status == 0)
+
+    def mark_stale(self, i: int) -> None:
+        """Simulation ``i``'s records describe no substep yet (its state was set by hand)."""
+        self._reset_time[i] = self.outputs.time[i]
 
     def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray | None) -> None:
         """Reset simulation ``i`` to ``qpos`` and ``qvel`` (default 0), clear its flags and
         record the reset state."""
         reset_data(self.model, self.datas[i], qpos, qvel)
         self.outputs.status[i] = 0
-        self.fresh[i] = False
         self.advance(np.array([i]), 0)
+        self.mark_stale(i)
 
     def _advance(self, ids: np.ndarray | None, nsub: int, ctrl: np.ndarray | None,
                  hydrodynamics: bool) -> None:
@@ -409,7 +416,7 @@ class CompiledStepper(Stepper):
             self.model, self.index, self.tables, self.datas)), self.num_threads,
             outputs=copy.deepcopy(self.outputs, memo), travel=self.travel,
             parameters=self.parameters)
-        copied.fresh[:] = self.fresh
+        copied._reset_time[:] = self._reset_time
         memo[id(self)] = copied
         return copied
 

@@ -1,12 +1,12 @@
 """Speed of DuckSwim-v1 beside its references, measured in one process.
 
 Prints env steps/s of ``duck_env/DuckSwim-v1`` (``--env-id`` for another) under a constant
-action (compiled kernel,
-and the NumPy backend), raw ``mj_step`` substeps/s of the same compiled model with
-hydrodynamics off, a ``DuckSim`` substep with hydrodynamics on, a whole control step's
-substeps in one stepper call with no env around it (the most a single env could reach),
-and env steps/s of Gymnasium's ``Swimmer-v5``, with ratios. Each figure is the best of ``--repeats``
-interleaved rounds (the machine is noisy).
+action (compiled kernel, and the NumPy backend), raw ``mj_step`` substeps/s of the same
+compiled model with hydrodynamics off (and a control step's worth in one ``mj_step``
+call), a ``DuckSim`` substep with hydrodynamics on, a whole control step's substeps in one
+stepper call with no env around it (the most a single env could reach), and env steps/s
+of Gymnasium's ``Swimmer-v5`` and of its own ``mj_step`` calls alone, with ratios. Each
+figure is the best of ``--repeats`` interleaved rounds (the machine is noisy).
 
 ``--vector 1 16 64 256`` adds a table of vector envs: the native batched env and raw
 ``mujoco.batch`` substeps/s of the same compiled model with hydrodynamics off, both at
@@ -239,6 +239,14 @@ def main(argv: list[str] | None = None) -> None:
         for _ in range(n):
             hydro.step()
 
+    def bare_control_steps(n: int) -> None:  # a control step of bare MuJoCo, one call
+        for _ in range(n):
+            mujoco.mj_step(raw.model, raw.data, nstep=duck.frame_skip)
+
+    def swimmer_physics(n: int) -> None:  # Swimmer-v5's own mj_steps of a step, one call
+        for _ in range(n):
+            mujoco.mj_step(swimmer.model, swimmer.data, nstep=swimmer.frame_skip)
+
     def kernel_steps(n: int) -> None:  # a control step's substeps in one call, no env
         stepper, frame_skip = hydro.stepper, duck.frame_skip
         for _ in range(n):
@@ -250,7 +258,9 @@ def main(argv: list[str] | None = None) -> None:
         "raw_mj_step": (raw_steps, substeps),
         "duck_substep": (hydro_steps, substeps),
         "kernel_control_step": (kernel_steps, args.steps),
+        "bare_control_step": (bare_control_steps, args.steps),
         "swimmer_v5": (lambda n: swimmer_steps(n, swimmer), args.steps),
+        "swimmer_physics": (swimmer_physics, args.steps),
     }
     best = dict.fromkeys(timed, 0.0)
     for _ in range(args.repeats):
@@ -265,12 +275,18 @@ def main(argv: list[str] | None = None) -> None:
         "duck_substeps_per_s_with_hydro": best["duck_substep"],
         "kernel_control_steps_per_s": best["kernel_control_step"],
         "raw_mj_step_per_s_hydro_off": best["raw_mj_step"],
+        "bare_mujoco_control_steps_per_s": best["bare_control_step"],
         "swimmer_v5_steps_per_s": best["swimmer_v5"],
+        "swimmer_v5_physics_steps_per_s": best["swimmer_physics"],
         "frame_skip": frame_skip,
         "timestep_s": duck.config.timestep,
         "ratio_env_to_swimmer": best["duck_env"] / best["swimmer_v5"],
         # the most a single env could reach with no Python at all
         "ratio_kernel_floor_to_swimmer": best["kernel_control_step"] / best["swimmer_v5"],
+        # MuJoCo's part of that: 16 substeps of the vehicle without water
+        "ratio_bare_mujoco_to_swimmer": best["bare_control_step"] / best["swimmer_v5"],
+        # how much of a Swimmer-v5 step is its physics (the rest: Gymnasium's Python)
+        "share_of_swimmer_step_in_physics": best["swimmer_v5"] / best["swimmer_physics"],
         "share_of_env_step_in_kernel": best["duck_env"] / best["kernel_control_step"],
         "ratio_env_compiled_to_numpy": best["duck_env"] / best["duck_env_numpy"],
         "ratio_env_substeps_to_raw": best["duck_env"] * frame_skip / best["raw_mj_step"],

@@ -521,3 +521,40 @@ def test_the_registry_tells_the_horizon_and_duck_env_make_keeps_it_in_step(env_i
         *_, terminated, truncated, info = short.step(np.zeros(2))
         steps, done = steps + 1, terminated or truncated
     assert terminated or (truncated and steps == 25 and info["time"] == pytest.approx(0.5))
+
+
+@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v0", "duck_env/DuckSwim-v1"])
+def test_observation_and_info_read_the_state_they_name(env_id):
+    """Read-out contract: after a step, each observation entry and each recorded info
+    entry equals the MuJoCo quantity it names, read straight off MjData (the hull's
+    velocity rotated into its frame as Rᵀv); a batch-of-N read gives the same rows."""
+    env = gym.make(env_id, exclude_current_positions_from_observation=False)
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    base = env.unwrapped
+    data, ix = base.data, base.sim.index
+    for _ in range(5):
+        obs, _, _, _, info = env.step(rng.uniform(-1, 1, 2))
+    hull = ix.hull_body
+    rotation = data.xmat[hull].reshape(3, 3)
+    expected = np.concatenate([
+        data.xpos[hull], data.qpos[3:7], rotation.T @ data.qvel[0:3], data.qvel[3:6],
+        data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof], data.qpos[ix.fin_a_qpos],
+        data.qvel[ix.fin_a_dof]])
+    assert obs == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert info["time"] == data.time
+    assert [info["x_position"], info["y_position"]] == data.xpos[hull, :2].tolist()
+    assert np.array_equal(info["shaft_angle"], data.qpos[ix.shaft_qpos])
+    assert np.array_equal(info["fin_angle"], data.qpos[ix.fin_a_qpos])
+    if env_id.endswith("v1"):
+        assert np.array_equal(info["shaft_speed"], data.qvel[ix.shaft_dof])
+        assert np.array_equal(info["shaft_torque"], data.actuator_force[ix.actuators])
+        assert info["distance_from_origin"] == pytest.approx(np.hypot(*data.xpos[hull, :2]))
+        stops = "stop_torque"
+    else:
+        stops = "stop_force"
+    assert np.array_equal(info[stops], info[f"{stops}_bar"] + info[f"{stops}_buffer"])
+    readout = base._readout
+    batched = readout.read(slice(None))
+    assert np.array_equal(batched.observation[0], obs)
+    assert batched.observation.flags.c_contiguous

@@ -814,3 +814,28 @@ def test_kernel_pauses_mujoco_timers_while_stepping_and_restores_them():
     mujoco.mj_step(env.unwrapped.model, other)
     assert other.timer[step].duration > 0.0 and before is not None
     assert np.array_equal(observations[0], observations[1])
+
+
+@pytest.mark.parametrize("copier", ["deepcopy", "pickle"])
+def test_records_stay_one_block_through_copies(copier):
+    """Records contract: the float64 records are views of one block (what the envs'
+    read-outs gather from, at StepOutputs.positions), and a deep copy or a pickled copy
+    is again one block of its own holding the same values."""
+    import copy
+    import pickle
+
+    batch = BatchDuckSim(None, 3, num_threads=1)
+    batch.advance(None, 4)
+    out = batch.outputs
+    floats = [name for name in OUTPUT_FIELDS if getattr(out, name).dtype == np.float64]
+    for name in floats:
+        assert getattr(out, name).base is out.block, name
+        assert np.array_equal(out.block[out.positions(name)], getattr(out, name)), name
+    twin = copy.deepcopy(out) if copier == "deepcopy" else pickle.loads(pickle.dumps(out))
+    assert not np.shares_memory(twin.block, out.block)
+    for name in OUTPUT_FIELDS:
+        assert np.array_equal(getattr(twin, name), getattr(out, name)), name
+        if name in floats:
+            assert getattr(twin, name).base is twin.block, name
+    twin.qpos[1, 0] = 123.0  # written through a field, read at its position in the block
+    assert twin.block[twin.positions("qpos")[1, 0]] == 123.0 and out.qpos[1, 0] != 123.0

@@ -16,12 +16,7 @@ from gymnasium import spaces, utils
 
 from duck_env.config import DuckConfig
 from duck_env.envs.guard import CallGuard
-from duck_env.envs.readout import (
-    first_row,
-    mean_electrical_power,
-    observe,
-    step_info,
-)
+from duck_env.envs.readout import Readout, mean_electrical_power
 from duck_env.model import ModelIndex
 from duck_env.observation import observation_space, observation_structure
 from duck_env.randomization import Randomization, episode_water, water_info
@@ -266,6 +261,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             exclude_current_positions_from_observation
         )
         self._rest_qpos = self.sim.rest_qpos()
+        self._readout = Readout(self.sim.stepper.outputs, self.sim.index, self.version,
+                                not exclude_current_positions_from_observation)
         # Called with the DuckSim after every physics substep (e.g. to record impacts at
         # full time resolution); see scripts/reproduce_paper.py.
         self.substep_callbacks: list[Callable[[DuckSim], None]] = []
@@ -295,11 +292,13 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def _get_obs(self) -> np.ndarray:
         """The observation of the state the last call reached (the stepper's records),
         then the task's entries."""
-        out = self.sim.stepper.outputs
-        obs = observe(out, self.sim.index, not self._exclude_current_positions_from_observation)
+        # (kept for _info: the same gather holds the step's info entries)
+        self._reading = self._readout.read(0)
+        obs = self._reading.observation
         if self.task.observation_size:
-            obs = np.concatenate([obs, self.task.observation(out, self.sim.index)], axis=-1)
-        return obs[0]
+            task = self.task.observation(self.sim.stepper.outputs, self.sim.index)
+            obs = np.concatenate([obs, task[0]])
+        return obs
 
     # MujocoEnv conveniences ------------------------------------------------------
     @property
@@ -333,8 +332,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         mujoco.mj_forward(model, self.data)
         stepper = self.sim.stepper
         stepper.outputs.status[0] = 0
-        stepper.fresh[0] = False
         stepper.advance(np.array([0]), 0)  # record the state (no substep)
+        stepper.mark_stale(0)
         self._last_obs = self._get_obs()
 
     # Gymnasium API ---------------------------------------------------------------
@@ -376,8 +375,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
 
     def _step(self, action: np.ndarray):
         action = check_action(action)
-        out, hull = self.sim.stepper.outputs, self.sim.index.hull_body
-        xy_before = out.xpos[0, hull, :2].copy()
+        out = self.sim.stepper.outputs
+        x_before, y_before = out.xpos[0, self.sim.index.hull_body, :2].tolist()
         self.data.ctrl[:] = action
         _, mean_shaft_power, diverged = self.sim.advance(self.frame_skip,
                                                          self.substep_callbacks)
@@ -388,8 +387,9 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
             if not (np.abs(obs) <= self.observation_space.high).all():
                 obs = self._last_obs.copy()
             velocity = np.zeros((1, 2))
-        else:
-            velocity = ((out.xpos[0, hull, :2] - xy_before) / self.dt)[None]
+        else:  # (Python floats: the same IEEE arithmetic as arrays, and cheaper)
+            x, y = self._readout.hull_xy(self._reading)
+            velocity = np.array([[(x - x_before) / self.dt, (y - y_before) / self.dt]])
         x_velocity = velocity[:, 0]
         self._last_obs = obs
         power = mean_shaft_power[None]
@@ -408,9 +408,8 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def _info(self, x_velocity: np.ndarray, power: np.ndarray, terms: dict[str, np.ndarray],
               electrical: np.ndarray | None, y_velocity: np.ndarray | None = None,
               ) -> dict[str, Any]:
-        return first_row(step_info(self.sim.stepper.outputs, self.sim.index, self.version,
-                                   x_velocity=x_velocity, power=power, terms=terms,
-                                   electrical=electrical, y_velocity=y_velocity))
+        return self._readout.info(self._reading, 0, x_velocity=x_velocity, power=power, terms=terms,
+                                  electrical=electrical, y_velocity=y_velocity)
 
     # Rendering -------------------------------------------------------------------
     def render(self) -> np.ndarray | None:

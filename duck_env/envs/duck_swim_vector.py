@@ -32,10 +32,9 @@ from duck_env.envs.duck_swim import (
 )
 from duck_env.envs.guard import CallGuard
 from duck_env.envs.readout import (
+    Readout,
     mean_electrical_power,
     mean_power,
-    observe,
-    step_info,
 )
 from duck_env.observation import observation_space, observation_structure
 from duck_env.randomization import Randomization, episode_water, water_info
@@ -113,6 +112,8 @@ class DuckSwimVectorEnv(VectorEnv):
         self.randomization: Randomization | None = None  # v1 takes randomize=...
         self.reset_noise_scale = reset_noise_scale
         self._include_position = not exclude_current_positions_from_observation
+        self._readout = Readout(self.batch.outputs, self.batch.index, self.version,
+                                self._include_position)
         self.render_mode = None
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -293,15 +294,16 @@ class DuckSwimVectorEnv(VectorEnv):
 
     def _observe(self) -> np.ndarray:
         out, ix = self.batch.outputs, self.batch.index
-        obs = observe(out, ix, self._include_position)
+        # (kept for _info: the same gather holds the step's info entries)
+        self._reading = self._readout.read()
+        obs = self._reading.observation
         if self.task.observation_size:
             obs = np.concatenate([obs, self.task.observation(out, ix)], axis=-1)
         return obs
 
     def _info(self, x_velocity, power, terms, electrical, y_velocity=None) -> dict[str, Any]:
-        info = step_info(self.batch.outputs, self.batch.index, self.version,
-                         x_velocity=x_velocity, power=power, terms=terms, electrical=electrical,
-                         y_velocity=y_velocity)
+        info = self._readout.info(self._reading, slice(None), x_velocity=x_velocity, power=power,
+                                  terms=terms, electrical=electrical, y_velocity=y_velocity)
         mask = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}
 
