@@ -73,11 +73,14 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
     opt.gravity = [0.0, 0.0, -cfg.gravity]
     opt.density = 0.0
     opt.viscosity = 0.0
-    # No contacts in the model; a NaN must reach our divergence check, not be reset away;
-    # and no constraint islands: the vehicle is one kinematic tree, so its constraints
-    # form one island anyway, and finding it cost ~3 % of a substep (results unchanged)
+    # No contacts in the model; a NaN must reach our divergence check, not be reset away.
     disable = mujoco.mjtDisableBit
-    opt.disableflags |= disable.mjDSBL_CONTACT | disable.mjDSBL_AUTORESET | disable.mjDSBL_ISLAND
+    opt.disableflags |= disable.mjDSBL_CONTACT | disable.mjDSBL_AUTORESET
+    if not cfg.hull_fixed:
+        # a free vehicle is one kinematic tree, so its constraints form one island anyway:
+        # finding it cost ~3 % of a substep, and skipping it leaves the results unchanged
+        # (not on the bollard rig, whose fixed hull leaves one tree per foot)
+        opt.disableflags |= disable.mjDSBL_ISLAND
     _add_visuals(spec)
 
     hull_cfg, mech, stops = cfg.hull, cfg.mechanism, cfg.stops

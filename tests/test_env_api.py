@@ -10,6 +10,7 @@ import warnings
 
 import gymnasium as gym
 import gymnasium.utils.env_checker
+import mujoco
 import numpy as np
 import pytest
 from conftest import ENV_ID
@@ -523,38 +524,63 @@ def test_the_registry_tells_the_horizon_and_duck_env_make_keeps_it_in_step(env_i
     assert terminated or (truncated and steps == 25 and info["time"] == pytest.approx(0.5))
 
 
-@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v0", "duck_env/DuckSwim-v1"])
-def test_observation_and_info_read_the_state_they_name(env_id):
+@pytest.mark.parametrize("env_id, rig", [("duck_env/DuckSwim-v0", False),
+                                         ("duck_env/DuckSwim-v1", False),
+                                         ("duck_env/DuckSwim-v1", True)])
+def test_observation_and_info_read_the_state_they_name(env_id, rig):
     """Read-out contract: after a step, each observation entry and each recorded info
-    entry equals the MuJoCo quantity it names, read straight off MjData (the hull's
-    velocity rotated into its frame as Rᵀv); a batch-of-N read gives the same rows."""
-    env = gym.make(env_id, exclude_current_positions_from_observation=False)
+    entry equals the MuJoCo quantity or the stepper record it names, read straight off
+    MjData and the records (the hull's velocity rotated into its frame as Rᵀv; on the
+    bollard rig, a fixed hull: identity attitude, zero velocity); a batch-of-N read gives
+    the same rows."""
+    kwargs = {"config": DuckConfig(hull_fixed=True)} if rig else {}
+    env = gym.make(env_id, exclude_current_positions_from_observation=False, **kwargs)
     env.reset(seed=3)
     rng = np.random.default_rng(3)
     base = env.unwrapped
-    data, ix = base.data, base.sim.index
+    data, ix, out = base.data, base.sim.index, base.sim.stepper.outputs
     for _ in range(5):
         obs, _, _, _, info = env.step(rng.uniform(-1, 1, 2))
     hull = ix.hull_body
-    rotation = data.xmat[hull].reshape(3, 3)
+    if rig:
+        moving = [[1.0, 0.0, 0.0, 0.0], np.zeros(6)]
+    else:
+        rotation = data.xmat[hull].reshape(3, 3)
+        moving = [data.qpos[3:7], rotation.T @ data.qvel[0:3], data.qvel[3:6]]
     expected = np.concatenate([
-        data.xpos[hull], data.qpos[3:7], rotation.T @ data.qvel[0:3], data.qvel[3:6],
-        data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof], data.qpos[ix.fin_a_qpos],
-        data.qvel[ix.fin_a_dof]])
+        data.xpos[hull], *moving, data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
+        data.qpos[ix.fin_a_qpos], data.qvel[ix.fin_a_dof]])
     assert obs == pytest.approx(expected, rel=1e-12, abs=1e-15)
     assert info["time"] == data.time
     assert [info["x_position"], info["y_position"]] == data.xpos[hull, :2].tolist()
     assert np.array_equal(info["shaft_angle"], data.qpos[ix.shaft_qpos])
     assert np.array_equal(info["fin_angle"], data.qpos[ix.fin_a_qpos])
-    if env_id.endswith("v1"):
+    assert info["hull_drag"] == out.hull_drag[0]
+    v1 = env_id.endswith("v1")
+    stops = "stop_torque" if v1 else "stop_force"
+    assert np.array_equal(info[f"{stops}_bar"], out.stop[0, 0:2])
+    assert np.array_equal(info[f"{stops}_buffer"], out.stop[0, 2:4])
+    assert np.array_equal(info[stops], out.stop[0, 0:2] + out.stop[0, 2:4])
+    assert np.array_equal(info["fin_thrust" if v1 else "fin_force"], out.fin_force[0])
+    if v1:
         assert np.array_equal(info["shaft_speed"], data.qvel[ix.shaft_dof])
         assert np.array_equal(info["shaft_torque"], data.actuator_force[ix.actuators])
+        assert np.array_equal(info["servo_command"], out.command[0])
+        assert np.array_equal(info["shaft_stop_torque"], out.stop[0, 4:6])
         assert info["distance_from_origin"] == pytest.approx(np.hypot(*data.xpos[hull, :2]))
-        stops = "stop_torque"
-    else:
-        stops = "stop_force"
-    assert np.array_equal(info[stops], info[f"{stops}_bar"] + info[f"{stops}_buffer"])
-    readout = base._readout
-    batched = readout.read(slice(None))
+    batched = base._readout.read(slice(None))
     assert np.array_equal(batched.observation[0], obs)
     assert batched.observation.flags.c_contiguous
+
+
+@pytest.mark.parametrize("config", [DuckConfig(), DuckConfig.v0(), DuckConfig(hull_fixed=True)])
+def test_island_discovery_is_skipped_only_for_one_kinematic_tree(config):
+    """Solver contract: MuJoCo's constraint islands are off only where the model is a
+    single kinematic tree (one island, so skipping the search changes no result); the
+    bollard rig's fixed hull leaves one tree per foot, and keeps them."""
+    from duck_env import DuckSim
+
+    model = DuckSim(config).model
+    skipped = bool(model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    assert skipped == (model.ntree == 1)
+    assert model.ntree == (2 if config.hull_fixed else 1)
