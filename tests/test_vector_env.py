@@ -161,7 +161,7 @@ def test_cgroup_quotas_cap_the_default_thread_count(tmp_path):
 
 def test_vector_env_names_its_arguments():
     """API contract: a misspelt argument raises TypeError (as the single env does) instead
-    of passing silently; the autoreset mode is exposed and SAME_STEP is refused;
+    of passing silently; the autoreset mode is exposed and an unknown one is refused;
     ``max_episode_steps`` (what make_vec passes from a registry spec) ends the episode
     after that many steps, as TimeLimit does on the single env."""
     with pytest.raises(TypeError, match="energy_cost_weigth"):
@@ -170,9 +170,8 @@ def test_vector_env_names_its_arguments():
         gym.make(ENV_ID, energy_cost_weigth=0.1)
     venv = DuckSwimV1VectorEnv(num_envs=2, autoreset_mode="NextStep")
     assert venv.autoreset_mode is gym.vector.AutoresetMode.NEXT_STEP
-    for mode in (gym.vector.AutoresetMode.SAME_STEP, "bogus"):
-        with pytest.raises(ValueError, match="autoreset_mode"):
-            DuckSwimV1VectorEnv(num_envs=1, autoreset_mode=mode)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        DuckSwimV1VectorEnv(num_envs=1, autoreset_mode="bogus")
     venv = DuckSwimV1VectorEnv(num_envs=2, max_episode_steps=5)
     venv.reset(seed=0)
     truncations = [venv.step(np.zeros((2, 2)))[3].copy() for _ in range(5)]
@@ -265,3 +264,54 @@ def test_an_env_refuses_use_after_close_and_from_two_threads():
     env.close()
     with pytest.raises(RuntimeError, match="after close"):
         env.step(np.zeros(2))
+
+
+def _assert_same_info(native: dict, sync: dict, path: str = "info") -> None:
+    """Two vector infos hold the same keys, masks and values (bit for bit)."""
+    assert set(native) == set(sync), (path, set(native) ^ set(sync))
+    for key, value in sync.items():
+        mine = native[key]
+        if isinstance(value, dict):
+            _assert_same_info(mine, value, f"{path}[{key!r}]")
+        elif value.dtype == object:  # final_obs: one array (or None) per sub-env
+            for a, b in zip(mine, value, strict=True):
+                assert (a is None and b is None) or np.array_equal(a, b), (path, key)
+        else:
+            assert mine.dtype == value.dtype and np.array_equal(mine, value), (path, key)
+
+
+@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v1", "duck_env/DuckWaypoint-v1"])
+def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id):
+    """Gymnasium's SAME_STEP autoreset: the step that finishes a sub-env resets it and
+    returns the reset's observation and info rows, with the finished ones under
+    final_obs / final_info; observations, rewards, flags and every info entry (masks,
+    the reset's water and target draws, the nested final_info) equal those of
+    Gymnasium's own SyncVectorEnv of single envs bit for bit, through time-limit resets
+    (episodes of 0.3 s, randomized water) and a divergence's reset."""
+    n, seed = 3, 4
+    kwargs = {"episode_seconds": 0.3, "randomize": True}
+    native = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                          autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kwargs)
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **kwargs)] * n,
+                                    autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    assert native.metadata["autoreset_mode"] is gym.vector.AutoresetMode.SAME_STEP
+    obs, info = native.reset(seed=seed)
+    sync_obs, sync_info = sync.reset(seed=seed)
+    assert np.array_equal(obs, sync_obs)
+    _assert_same_info(info, sync_info)
+    rng = np.random.default_rng(0)
+    finished = 0
+    for k in range(40):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        if k == 7:  # one sub-env diverges and is reset in the same step
+            native.unwrapped.batch.datas[1].qvel[0] = 1e4
+            sync.envs[1].unwrapped.data.qvel[0] = 1e4
+        obs, rewards, terminated, truncated, info = native.step(actions)
+        sync_obs, sync_rewards, sync_terminated, sync_truncated, sync_info = sync.step(actions)
+        assert np.array_equal(obs, sync_obs)
+        assert np.array_equal(rewards, sync_rewards)
+        assert np.array_equal(terminated, sync_terminated)
+        assert np.array_equal(truncated, sync_truncated)
+        _assert_same_info(info, sync_info)
+        finished += int((terminated | truncated).sum())
+    assert finished >= 2 * n + 1  # every sub-env reset more than once, one by divergence

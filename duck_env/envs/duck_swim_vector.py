@@ -51,11 +51,12 @@ class DuckSwimVectorEnv(VectorEnv):
     or ``"numpy"``; default ``DUCK_ENV_BACKEND``), ``max_episode_steps`` (what
     ``gymnasium.make_vec`` passes from the registry: the episode then also ends after that
     many steps, as ``TimeLimit`` does on the single env) and ``autoreset_mode``:
-    ``NEXT_STEP`` (default: a finished sub-env resets on the next ``step``) or
-    ``DISABLED`` (it never resets by itself: the caller resets it with
-    ``reset(options={"reset_mask": mask})``, as TorchRL does); ``SAME_STEP`` raises (SB3
-    users get same-step resets from ``agents.native_vec_env``). Any other argument raises
-    ``TypeError``.
+    ``NEXT_STEP`` (default: a finished sub-env resets on the next ``step``),
+    ``SAME_STEP`` (it resets in the step that finished it, which returns the reset's
+    observation and ``info`` rows, the finished ones under ``info["final_obs"]`` and
+    ``info["final_info"]``, as Gymnasium's ``SyncVectorEnv`` does) or ``DISABLED`` (it never
+    resets by itself: the caller resets it with ``reset(options={"reset_mask": mask})``,
+    as TorchRL does). Any other argument raises ``TypeError``.
     Actions are (num_envs, 2); observations (num_envs, 18 or 21).
     """
 
@@ -84,12 +85,10 @@ class DuckSwimVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError("render_mode is not supported by the native vector env; use "
                              "vectorization_mode='sync' or render a single DuckSwimEnv")
-        supported = (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED)
-        if autoreset_mode not in supported + tuple(mode.value for mode in supported):
-            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not supported by the native "
-                             f"vector env: use AutoresetMode.NEXT_STEP (the default) or "
-                             f"DISABLED (reset with options={{'reset_mask': ...}}); SB3 users "
-                             f"get same-step resets from agents.native_vec_env")
+        modes = tuple(AutoresetMode)
+        if autoreset_mode not in modes + tuple(mode.value for mode in modes):
+            raise ValueError(f"autoreset_mode must be one of {[m.value for m in modes]} "
+                             f"(gymnasium.vector.AutoresetMode), got {autoreset_mode!r}")
         # per instance: Gymnasium (and TorchRL) read the mode from metadata
         self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode(autoreset_mode)}
         config = as_config(config, DuckConfig.v0)
@@ -140,7 +139,8 @@ class DuckSwimVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """``close()``: later calls raise instead of stepping freed state."""
-        self._guard.closed = True
+        if hasattr(self, "_guard"):  # (not if __init__ refused its arguments)
+            self._guard.closed = True
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
@@ -287,10 +287,40 @@ class DuckSwimVectorEnv(VectorEnv):
         truncated[resetting] = False
         info = self._info(x_velocity, power, terms, electrical, velocity[:, 1])
         self._add_task_draws(info, task_infos)
+        finished = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.SAME_STEP and finished.any():
+            obs, info = self._reset_finished(np.flatnonzero(finished), obs, info)
         self._last_obs[:] = obs
         if self.autoreset_mode is AutoresetMode.NEXT_STEP:
-            self._autoreset = terminated | truncated
+            self._autoreset = finished
         return obs, rewards, terminated, truncated, info
+
+    def _reset_finished(self, ids: np.ndarray, obs: np.ndarray, info: dict[str, Any],
+                        ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Same-step autoreset of the sub-envs ``ids`` that this step finished: their
+        rows of ``obs`` and ``info`` become their reset's, and their last ones go under
+        ``final_obs`` and ``final_info``, in the layout Gymnasium's ``_add_info`` gives
+        (what a ``SyncVectorEnv`` of single envs returns)."""
+        finals: dict[str, Any] = {}
+        for i in ids:
+            last = {key: value[i].item() if value.ndim == 1 else value[i].copy()
+                    for key, value in info.items() if not key.startswith("_")}
+            finals = self._add_info(finals, {"final_obs": obs[i].copy(), "final_info": last}, i)
+        draws = {i: self._reset_one(i) for i in ids}
+        start = self._observe()
+        n = self.num_envs
+        electrical = np.zeros((n, 2)) if self.version >= 1 else None
+        step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
+        _, terms = self.task.rewards(step)
+        reset = self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
+                           electrical)
+        rows = np.zeros(n, dtype=bool)
+        rows[ids] = True
+        info = {key: value if key.startswith("_") or key not in reset else
+                np.where(rows.reshape((n,) + (1,) * (value.ndim - 1)), reset[key], value)
+                for key, value in info.items()}
+        self._add_task_draws(info, draws)
+        return np.where(rows[:, None], start, obs), {**info, **finals}
 
     def _observe(self) -> np.ndarray:
         out, ix = self.batch.outputs, self.batch.index
