@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import load_env_creator
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 import duck_env
@@ -23,6 +24,12 @@ class DuckSwimSB3VecEnv(VecEnv):
     """
 
     def __init__(self, num_envs: int, env_id: str = duck_env.ENV_ID, **env_kwargs: Any):
+        if env_kwargs.get("autoreset_mode", "NextStep") not in ("NextStep",
+                                                               AutoresetMode.NEXT_STEP):
+            # the adapter resets finished sub-envs itself (reset_at), SB3's way
+            raise ValueError(f"autoreset_mode must be NextStep for the SB3 adapter (it "
+                             f"resets finished sub-envs itself), got "
+                             f"{env_kwargs['autoreset_mode']!r}")
         spec = gym.spec(env_id)
         vector_env = load_env_creator(spec.vector_entry_point)
         # the registered kwargs first (a task's), as gymnasium.make_vec merges them

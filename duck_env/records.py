@@ -116,17 +116,15 @@ class StepOutputs:
         # the float64 records live in one block, field after field, each a C-contiguous
         # (N, ...) view: a read-out of many entries (observation, info) is then one
         # gather at precomputed positions (:meth:`positions`) instead of an array
-        # operation per entry. Arrays given that are not the block's views are copied in.
+        # operation per entry. The arrays given are copied in.
         names = [f.name for f in dataclasses.fields(self) if f.name not in RECORD_DTYPES]
         arrays = [getattr(self, name) for name in names]
-        block = getattr(self, "block", None)
-        if block is not None and all(a.base is block for a in arrays):
-            return
         sizes = [a.size for a in arrays]
         block = np.empty(sum(sizes))
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        offsets = np.cumsum([0, *sizes])
         self.offsets = {}
-        for name, array, start, stop in zip(names, arrays, offsets, offsets[1:], strict=False):
+        for name, array, start, stop in zip(names, arrays, offsets[:-1], offsets[1:],
+                                            strict=True):
             view = block[start:stop].reshape(array.shape)
             view[...] = array
             setattr(self, name, view)

@@ -279,7 +279,7 @@ def main(argv: list[str] | None = None) -> None:
         "swimmer_v5_steps_per_s": best["swimmer_v5"],
         "swimmer_v5_physics_steps_per_s": best["swimmer_physics"],
         "frame_skip": frame_skip,
-        "timestep_s": duck.config.timestep,
+        "timestep_ms": duck.config.timestep * 1e3,
         "ratio_env_to_swimmer": best["duck_env"] / best["swimmer_v5"],
         # the most a single env could reach with no Python at all
         "ratio_kernel_floor_to_swimmer": best["kernel_control_step"] / best["swimmer_v5"],

@@ -8,6 +8,7 @@ import pytest
 from conftest import ENV_ID
 
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv, DuckSwimVectorEnv
+from duck_env.tasks import ReachWaypoint
 
 INFO_KEYS = ("fin_thrust", "stop_torque", "power", "hull_drag", "x_position", "time", "fin_angle",
              "reward_energy", "shaft_stop_torque", "electrical_power",
@@ -280,16 +281,19 @@ def _assert_same_info(native: dict, sync: dict, path: str = "info") -> None:
             assert mine.dtype == value.dtype and np.array_equal(mine, value), (path, key)
 
 
-@pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v1", "duck_env/DuckWaypoint-v1"])
-def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id):
+@pytest.mark.parametrize(("env_id", "task"), [
+    ("duck_env/DuckSwim-v1", None), ("duck_env/DuckHeading-v1", None),
+    ("duck_env/DuckWaypoint-v1", ReachWaypoint(distance_range=(0.0, 0.25)))])
+def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id, task):
     """Gymnasium's SAME_STEP autoreset: the step that finishes a sub-env resets it and
     returns the reset's observation and info rows, with the finished ones under
     final_obs / final_info; observations, rewards, flags and every info entry (masks,
     the reset's water and target draws, the nested final_info) equal those of
     Gymnasium's own SyncVectorEnv of single envs bit for bit, through time-limit resets
-    (episodes of 0.3 s, randomized water) and a divergence's reset."""
+    (episodes of 0.3 s, randomized water), a divergence's reset and, on the waypoint task
+    with targets within 0.25 m, arrivals (its reset draws new targets)."""
     n, seed = 3, 4
-    kwargs = {"episode_seconds": 0.3, "randomize": True}
+    kwargs = {"episode_seconds": 0.3, "randomize": True, **({"task": task} if task else {})}
     native = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                           autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kwargs)
     sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **kwargs)] * n,
@@ -300,7 +304,7 @@ def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id):
     assert np.array_equal(obs, sync_obs)
     _assert_same_info(info, sync_info)
     rng = np.random.default_rng(0)
-    finished = 0
+    finished = arrived = 0
     for k in range(40):
         actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
         if k == 7:  # one sub-env diverges and is reset in the same step
@@ -314,4 +318,17 @@ def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id):
         assert np.array_equal(truncated, sync_truncated)
         _assert_same_info(info, sync_info)
         finished += int((terminated | truncated).sum())
+        if terminated.any():  # the finished rows' own flags are in final_info now
+            arrived += int((terminated & ~info["final_info"]["diverged"]).sum())
     assert finished >= 2 * n + 1  # every sub-env reset more than once, one by divergence
+    assert arrived > 0 if task is not None else arrived == 0
+
+
+def test_sb3_adapter_refuses_an_autoreset_mode_of_its_own():
+    """The SB3 adapter resets finished sub-envs itself (SB3's same-step reset, through
+    reset_at), so it needs the env's next-step mode and names the argument otherwise."""
+    from agents.native_vec_env import DuckSwimSB3VecEnv
+
+    with pytest.raises(ValueError, match="autoreset_mode must be NextStep"):
+        DuckSwimSB3VecEnv(2, autoreset_mode="SameStep")
+    assert DuckSwimSB3VecEnv(2, autoreset_mode="NextStep").num_envs == 2

@@ -408,7 +408,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     def _info(self, x_velocity: np.ndarray, power: np.ndarray, terms: dict[str, np.ndarray],
               electrical: np.ndarray | None, y_velocity: np.ndarray | None = None,
               ) -> dict[str, Any]:
-        return self._readout.info(self._reading, 0, x_velocity=x_velocity, power=power, terms=terms,
+        return self._readout.info(self._reading, x_velocity=x_velocity, power=power, terms=terms,
                                   electrical=electrical, y_velocity=y_velocity)
 
     # Rendering -------------------------------------------------------------------

@@ -6,7 +6,8 @@ is one call into the compiled kernel (:mod:`duck_env.kernel`; on the NumPy fallb
 vectorized hydrodynamics pass per substep), and observations, rewards and info are
 computed from contiguous arrays. With the same seeds and actions it reproduces N single
 ``DuckSwimEnv``s on the same backend bit for bit (same physics code, same order of random
-draws); Gymnasium 1.x next-step autoreset; ``info`` in Gymnasium's vector form.
+draws); Gymnasium 1.x autoreset (next-step by default, same-step or disabled on
+request); ``info`` in Gymnasium's vector form.
 """
 
 from __future__ import annotations
@@ -144,7 +145,8 @@ class DuckSwimVectorEnv(VectorEnv):
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
-        """``NEXT_STEP`` or ``DISABLED`` (also in ``metadata``, where Gymnasium reads it)."""
+        """``NEXT_STEP``, ``SAME_STEP`` or ``DISABLED`` (also in ``metadata``, where
+        Gymnasium reads it)."""
         return self.metadata["autoreset_mode"]
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
@@ -316,9 +318,13 @@ class DuckSwimVectorEnv(VectorEnv):
                            electrical)
         rows = np.zeros(n, dtype=bool)
         rows[ids] = True
-        info = {key: value if key.startswith("_") or key not in reset else
-                np.where(rows.reshape((n,) + (1,) * (value.ndim - 1)), reset[key], value)
-                for key, value in info.items()}
+        for key in [key for key in info if not key.startswith("_")]:
+            value, where = info[key], rows.reshape((n,) + (1,) * (info[key].ndim - 1))
+            if key in reset:
+                info[key] = np.where(where, reset[key], value)
+            else:  # a step entry the reset does not report: absent for those sub-envs
+                info[key] = np.where(where, np.zeros_like(value), value)
+                info[f"_{key}"] = info[f"_{key}"] & ~rows
         self._add_task_draws(info, draws)
         return np.where(rows[:, None], start, obs), {**info, **finals}
 
@@ -332,7 +338,7 @@ class DuckSwimVectorEnv(VectorEnv):
         return obs
 
     def _info(self, x_velocity, power, terms, electrical, y_velocity=None) -> dict[str, Any]:
-        info = self._readout.info(self._reading, slice(None), x_velocity=x_velocity, power=power,
+        info = self._readout.info(self._reading, x_velocity=x_velocity, power=power,
                                   terms=terms, electrical=electrical, y_velocity=y_velocity)
         mask = np.ones(self.num_envs, dtype=bool)
         return {**info, **{f"_{key}": mask for key in info}}

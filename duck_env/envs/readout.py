@@ -43,11 +43,12 @@ _ROTATION = 12  # gathered after the observation: the hull's xmat (9) and world 
 
 
 class Reading(NamedTuple):
-    """One gather off the records: the ``observation`` ((N,) 18 or 21) and the ``values``
-    ((N,) K) :meth:`Readout.info` reports (both new arrays)."""
+    """One gather off the records of simulations ``rows``: the ``observation`` ((N,) 18
+    or 21) and the ``values`` ((N,) K) :meth:`Readout.info` reports (both new arrays)."""
 
     observation: np.ndarray
     values: np.ndarray
+    rows: int | slice | np.ndarray
 
 
 class Readout:
@@ -72,10 +73,11 @@ class Readout:
         parts += [qpos[:, index.shaft_qpos], qvel[:, index.shaft_dof],
                   qpos[:, index.fin_a_qpos], qvel[:, index.fin_a_dof]]
         self._size = SIZE + (3 if include_position else 0)
-        # then what rotates the hull's velocity into its frame, then the info entries:
-        # time, hull x and y, then the recorded ones
-        parts += [where("xmat")[:, hull], qvel[:, 0:3]]
-        self._clock = self._size + _ROTATION  # time, x, y
+        # then what rotates the hull's velocity into its frame (a free hull's), then the
+        # info entries: time, hull x and y, then the recorded ones
+        if index.hull_free:
+            parts += [where("xmat")[:, hull], qvel[:, 0:3]]
+        self._clock = self._size + (_ROTATION if index.hull_free else 0)  # time, x, y
         parts += [where("time")[:, None], where("xpos")[:, hull, :2]]
         start = self._clock + 3
         self._entries: list[tuple[str, int | slice | tuple[slice, slice]]] = []
@@ -112,7 +114,7 @@ class Readout:
             obs[..., o] = 1.0
             obs[..., o + 1:o + 10] = 0.0
         # a batch's observations as their own C-contiguous array (one env's is a view)
-        return Reading(obs if obs.ndim == 1 else obs.copy(), values)
+        return Reading(obs if obs.ndim == 1 else obs.copy(), values, rows)
 
     def hull_xy(self, reading: Reading) -> tuple[Any, Any]:
         """The hull's x and y (m) in ``reading``: floats for one simulation, else (N,)."""
@@ -123,12 +125,12 @@ class Readout:
         return reading.values[:, c + 1], reading.values[:, c + 2]
 
     def info(
-        self, reading: Reading, rows: int | slice | np.ndarray, *, x_velocity: np.ndarray,
+        self, reading: Reading, *, x_velocity: np.ndarray,
         power: np.ndarray, terms: dict[str, np.ndarray], electrical: np.ndarray | None,
         y_velocity: np.ndarray | None = None,
     ) -> dict[str, Any]:
-        """The per-step ``info`` of simulations ``rows`` (their ``reading``), each entry
-        (N,) or (N, 2) (for an int ``rows``: a float or a (2,) array): clock (s) and hull
+        """The per-step ``info`` of the simulations ``reading`` read, each entry (N,) or
+        (N, 2) (for an int ``reading.rows``: a float or a (2,) array): clock (s) and hull
         position (m), ``x_velocity`` (m/s), the reward ``terms``, the divergence flag,
         mechanical ``power`` (W), then the recorded diagnostics: shaft and fin angles
         (rad), shaft speed (rad/s), servo output torque (N·m) and the command its drive
@@ -138,10 +140,10 @@ class Readout:
         in this call (the stepper's rule). From v1 on also ``y_velocity`` (m/s) and
         ``distance_from_origin`` (m, of the hull in the horizontal plane) as Swimmer-v5
         has them. ``x_velocity``, ``power``, ``terms``, ``electrical`` and ``y_velocity``
-        are batched ((N,) or (N, 2)) whatever ``rows`` is; entries read off the records
-        are views of ``reading.values``.
+        are batched ((N,) or (N, 2)) whatever ``reading.rows`` is; entries read off the records
+        are views of ``reading.values``; the divergence flag is the simulations' status now.
         """
-        values = reading.values
+        values, rows = reading.values, reading.rows
         x_velocity = np.asarray(x_velocity, dtype=np.float64)
         y_velocity = np.zeros_like(x_velocity) if y_velocity is None else \
             np.asarray(y_velocity, dtype=np.float64)
