@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GAIT = "agents/pretrained/ppo_duckswim_v1"
 ENERGY = "agents/pretrained/ppo_duckswim_v1_energy"
 RANDOMIZED = "agents/pretrained/ppo_duckswim_v1_randomized"
+HEADING_RANDOMIZED = "agents/pretrained/ppo_duckheading_v1_randomized"
 PY = sys.executable
 
 # (group, name, command, {produced file: docs file to copy it to})
@@ -57,9 +58,13 @@ STEPS: list[tuple[str, str, list[str], dict[str, str]]] = [
      {"results/waypoint/paths.png": "docs/waypoint_paths.png"}),
     ("tasks", "heading_randomized", [PY, "scripts/evaluate_tasks.py", "--env-id",
                                      "duck_env/DuckHeading-v1", "--model",
-                                     "agents/pretrained/ppo_duckheading_v1", "--episodes",
-                                     "20", "--randomize", "--out", "results/heading_randomized"],
-     {}),
+                                     "agents/pretrained/ppo_duckheading_v1", "--model",
+                                     HEADING_RANDOMIZED, "--episodes", "20", "--randomize",
+                                     "--out", "results/heading_randomized"], {}),
+    ("tasks", "heading_randomized_gait", [PY, "scripts/evaluate_tasks.py", "--env-id",
+                                          "duck_env/DuckHeading-v1", "--model",
+                                          HEADING_RANDOMIZED, "--episodes", "20", "--out",
+                                          "results/heading_randomized_gait"], {}),
     ("tasks", "waypoint_randomized", [PY, "scripts/evaluate_tasks.py", "--env-id",
                                       "duck_env/DuckWaypoint-v1", "--model",
                                       "agents/pretrained/ppo_duckwaypoint_v1", "--episodes",

@@ -231,13 +231,15 @@ def test_bad_task_settings_name_the_field():
         HeadingController(gym.make(duck_env.ENV_ID))
 
 
-@pytest.mark.parametrize("env_id, gait", [(HEADING, "ppo_duckheading_v1"),
-                                           (WAYPOINT, "ppo_duckwaypoint_v1")])
-def test_committed_task_gaits_reproduce_their_reported_runs(env_id, gait):
-    """The committed DuckHeading-v1 and DuckWaypoint-v1 gaits: seeded episodes reproduce
-    the time to the goal (within 10° of the heading; at the target) and the path their
-    evaluation reports (same code, same seed: to 1e-6), and the claim holds on them: they
-    get there sooner than the steering baseline."""
+@pytest.mark.parametrize("env_id, gait, kwargs", [
+    (HEADING, "ppo_duckheading_v1", {}), (WAYPOINT, "ppo_duckwaypoint_v1", {}),
+    (HEADING, "ppo_duckheading_v1_randomized", {"randomize": True})])
+def test_committed_task_gaits_reproduce_their_reported_runs(env_id, gait, kwargs):
+    """The committed DuckHeading-v1 and DuckWaypoint-v1 gaits (and the heading gait
+    trained in randomized water, in randomized water): seeded episodes reproduce the time
+    to the goal (within 10° of the heading; at the target) and the path their evaluation
+    reports (same code, same seed: to 1e-6), and the claim holds on them: they get there
+    sooner than the steering baseline."""
     import json
     from pathlib import Path
 
@@ -245,9 +247,9 @@ def test_committed_task_gaits_reproduce_their_reported_runs(env_id, gait):
 
     folder = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / gait
     reported = json.loads((folder / "eval" / "results.json").read_text())["policies"]
-    gait_runs = reported["PPO (best)"]["runs"]
+    gait_runs = next(value for key, value in reported.items() if key.startswith("PPO"))["runs"]
     baseline_runs = reported["steering baseline (paper's drive, t0 = 1 s)"]["runs"]
-    env = gym.make(env_id)
+    env = gym.make(env_id, **kwargs)
     policy = load_policy(folder, env)
     for seed in (0, 1):
         run, _ = task_rollout(env, policy, seed)
