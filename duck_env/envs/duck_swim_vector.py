@@ -187,17 +187,22 @@ class DuckSwimVectorEnv(VectorEnv):
         if mask is not None:  # the sub-envs not reset keep their last observation
             obs = np.where(mask[:, None], obs, self._last_obs)
         self._last_obs[rows] = obs[rows]
-        n = self.num_envs
-        electrical = np.zeros((n, 2)) if self.version >= 1 else None
-        step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
-        _, terms = self.task.rewards(step)
-        info = self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
-                          electrical)
+        info = self._reset_info()
         if mask is not None:  # Gymnasium's form: the entries belong to the sub-envs reset
             info = {key: mask.copy() if key.startswith("_") else value
                     for key, value in info.items()}
         self._add_task_draws(info, task_infos)
         return obs, info
+
+    def _reset_info(self) -> dict[str, Any]:
+        """The ``info`` of a step that moved nothing and drew no power, read off the
+        records as they are (what a reset reports; the last :meth:`_observe`'s reading)."""
+        n = self.num_envs
+        electrical = np.zeros((n, 2)) if self.version >= 1 else None
+        step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
+        _, terms = self.task.rewards(step)
+        return self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
+                          electrical)
 
     def _add_task_draws(self, info: dict[str, Any], draws: dict[int, dict[str, float]]) -> None:
         """Put the task's reset draws of sub-envs ``draws`` (id -> its reset info) into
@@ -310,12 +315,8 @@ class DuckSwimVectorEnv(VectorEnv):
             finals = self._add_info(finals, {"final_obs": obs[i].copy(), "final_info": last}, i)
         draws = {i: self._reset_one(i) for i in ids}
         start = self._observe()
+        reset = self._reset_info()
         n = self.num_envs
-        electrical = np.zeros((n, 2)) if self.version >= 1 else None
-        step = self._step_result(np.zeros(n), np.zeros((n, 2)), electrical)
-        _, terms = self.task.rewards(step)
-        reset = self._info(np.zeros(n), np.zeros((n, 2)), {**terms, **self.task.info(step)},
-                           electrical)
         rows = np.zeros(n, dtype=bool)
         rows[ids] = True
         for key in [key for key in info if not key.startswith("_")]:
