@@ -78,7 +78,8 @@ def build_spec(cfg: DuckConfig) -> mujoco.MjSpec:
     opt.disableflags |= disable.mjDSBL_CONTACT | disable.mjDSBL_AUTORESET
     if not cfg.hull_fixed:
         # a free vehicle is one kinematic tree, so its constraints form one island anyway:
-        # finding it cost ~3 % of a substep, and skipping it leaves the results unchanged
+        # finding it cost ~2.4 % of a substep's instructions (callgrind), and skipping it
+        # leaves the results unchanged
         # (not on the bollard rig, whose fixed hull leaves one tree per foot)
         opt.disableflags |= disable.mjDSBL_ISLAND
     _add_visuals(spec)

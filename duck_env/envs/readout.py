@@ -80,24 +80,23 @@ class Readout:
         self._clock = self._size + (_ROTATION if index.hull_free else 0)  # time, x, y
         parts += [where("time")[:, None], where("xpos")[:, hull, :2]]
         start = self._clock + 3
-        self._entries: list[tuple[str, int | slice | tuple[slice, slice]]] = []
-        columns: dict[str, slice] = {}
-        for name, (record, entries) in (_V1_RECORDED if version >= 1 else _V0_RECORDED).items():
-            if record is None:  # a sum of two pairs, added once they are known
-                self._entries.append((name, entries))
+        recorded = _V1_RECORDED if version >= 1 else _V0_RECORDED
+        columns: dict[str, int | slice] = {}
+        for name, (record, entries) in recorded.items():
+            if record is None:  # a sum of two pairs: gathers nothing of its own
                 continue
             positions = where(record)
             picked = positions[:, None] if entries is None else positions[
                 :, getattr(index, entries) if isinstance(entries, str) else entries]
             parts.append(picked)
             width = picked.shape[1]
-            column = start if entries is None else slice(start, start + width)
-            self._entries.append((name, column))
-            columns[name] = column
+            columns[name] = start if entries is None else slice(start, start + width)
             start += width
-        self._entries = [(name, tuple(columns[part] for part in column)
-                          if isinstance(column, tuple) and isinstance(column[0], str) else column)
-                         for name, column in self._entries]
+        # in info order; a sum as the columns of its two parts
+        self._entries: list[tuple[str, int | slice | tuple[slice, slice]]] = [
+            (name, columns[name] if record is not None else
+             (columns[entries[0]], columns[entries[1]]))
+            for name, (record, entries) in recorded.items()]
         self._positions = np.concatenate(parts, axis=1)
 
     def read(self, rows: int | slice | np.ndarray = slice(None)) -> Reading:
@@ -116,13 +115,10 @@ class Readout:
         # a batch's observations as their own C-contiguous array (one env's is a view)
         return Reading(obs if obs.ndim == 1 else obs.copy(), values, rows)
 
-    def hull_xy(self, reading: Reading) -> tuple[Any, Any]:
-        """The hull's x and y (m) in ``reading``: floats for one simulation, else (N,)."""
-        c = self._clock
-        if reading.values.ndim == 1:
-            x, y = reading.values[c + 1:c + 3].tolist()
-            return x, y
-        return reading.values[:, c + 1], reading.values[:, c + 2]
+    def hull_xy(self, reading: Reading) -> tuple[float, float]:
+        """The hull's x and y (m) in the ``reading`` of one simulation (an int ``rows``)."""
+        x, y = reading.values[self._clock + 1:self._clock + 3].tolist()
+        return x, y
 
     def info(
         self, reading: Reading, *, x_velocity: np.ndarray,
