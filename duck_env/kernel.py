@@ -14,9 +14,11 @@ Backend choice, environment variable ``DUCK_ENV_BACKEND``:
 * ``numpy``: the pure-Python reference path (no compiler needed).
 
 ``DUCK_ENV_CACHE`` overrides the cache folder (default ``$XDG_CACHE_HOME/duck_env`` or
-``~/.cache/duck_env``; a cached kernel is loaded only if it is this user's, writable by no
-one else, in a folder no one else can swap it in, and matches the SHA-256 digest its build
-wrote; a mismatch rebuilds it, a foreign or shared file is refused), ``CC`` the compiler
+``~/.cache/duck_env``; a kernel is built or loaded only in a folder no one else can swap
+it in (this user's, or sticky like /tmp): a build compiles in a private temporary folder and
+moves the file in atomically; a kernel is loaded only if it is this user's, writable by no
+one else, and matches the SHA-256 digest its build wrote; a mismatch rebuilds it, a foreign
+or shared file is refused), ``CC`` the compiler
 (default: Python's own if installed, else ``cc``) and ``DUCK_ENV_CFLAGS`` its optimization
 flags
 (default ``-O3``; e.g. ``-O3 -march=native`` for a kernel tuned to this CPU).
@@ -225,7 +227,8 @@ def _build(target: Path) -> None:
     include = library.parent / "include"
     if not (include / "mujoco" / "mujoco.h").exists():
         raise KernelUnavailable(f"MuJoCo headers not found in {include}")
-    target.parent.mkdir(mode=0o700, parents=True, exist_ok=True)  # private if new
+    # the folder was made and found trusted by _load_library; the scratch folder
+    # (mkdtemp: mode 0o700) is this user's alone until the finished file moves in
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         scratch = Path(tmp) / target.name
         command = _build_command(SOURCE, scratch, library)
@@ -238,6 +241,7 @@ def _build(target: Path) -> None:
                 f"{shlex.join(command)} failed:\n{result.stderr.strip()[-2000:]}")
         if not scratch.exists():
             raise KernelUnavailable(f"{shlex.join(command)} exited 0 but wrote no library")
+        scratch.chmod(scratch.stat().st_mode & ~(stat.S_IWGRP | stat.S_IWOTH))  # any umask
         digest = Path(tmp) / "digest"
         digest.write_text(_sha256(scratch))
         # library first, its digest last: a build cut in between leaves no valid digest,
@@ -254,20 +258,31 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _untrusted(target: Path) -> str | None:
-    """Why the cached ``target`` must not be loaded, or None. Loading a shared library runs
-    its code: it must be this user's and writable by no one else, in a folder where
-    no one else can swap it (this user's, or sticky like /tmp)."""
+def _untrusted_folder(folder: Path) -> str | None:
+    """Why a kernel must not be built in or loaded from ``folder``, or None: no one else
+    may be able to swap a file in it (it is this user's and not writable by everyone,
+    or it is sticky like /tmp)."""
     if not hasattr(os, "geteuid"):
         return None  # no POSIX ownership (the kernel does not build there anyway)
     uid = os.geteuid()
-    folder = target.parent.stat()
-    if folder.st_uid != uid and not folder.st_mode & stat.S_ISVTX:
-        return (f"the kernel cache {target.parent} belongs to another user (uid "
-                f"{folder.st_uid}); set DUCK_ENV_CACHE to a folder of your own")
-    if folder.st_mode & stat.S_IWOTH and not folder.st_mode & stat.S_ISVTX:
-        return (f"the kernel cache {target.parent} is writable by everyone; make it private "
+    info = folder.stat()
+    if info.st_uid != uid and not info.st_mode & stat.S_ISVTX:
+        return (f"the kernel cache {folder} belongs to another user (uid "
+                f"{info.st_uid}); set DUCK_ENV_CACHE to a folder of your own")
+    if info.st_mode & stat.S_IWOTH and not info.st_mode & stat.S_ISVTX:
+        return (f"the kernel cache {folder} is writable by everyone; make it private "
                 f"(chmod o-w) or set DUCK_ENV_CACHE to a folder of your own")
+    return None
+
+
+def _untrusted(target: Path) -> str | None:
+    """Why the cached ``target`` must not be loaded, or None. Loading a shared library runs
+    its code: it must be this user's and writable by no one else, in a folder where
+    no one else can swap it (:func:`_untrusted_folder`)."""
+    problem = _untrusted_folder(target.parent)
+    if problem is not None or not hasattr(os, "geteuid"):
+        return problem
+    uid = os.geteuid()
     own = target.stat()
     if own.st_uid != uid:
         return (f"{target} belongs to another user (uid {own.st_uid}); a shared library runs "
@@ -322,6 +337,13 @@ load_library.cache_clear = _cache_clear
 def _load_library() -> ctypes.CDLL:
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
     target = cache_dir() / f"duck_kernel-{_build_key(_mujoco_library())}{suffix}"
+    # one trust rule for a cached load and a fresh build: never in or from a folder that
+    # another user can write without the sticky bit (a file built there could be swapped
+    # between its move-in and its load)
+    target.parent.mkdir(mode=0o700, parents=True, exist_ok=True)  # private if new
+    problem = _untrusted_folder(target.parent)
+    if problem is not None:
+        raise KernelUnavailable(problem)
     if target.exists():
         problem = _untrusted(target)
         if problem is not None:
@@ -333,6 +355,9 @@ def _load_library() -> ctypes.CDLL:
             _build(target)
     else:
         _build(target)
+    problem = _untrusted(target)  # what was just moved in is checked as a cached file is
+    if problem is not None:
+        raise KernelUnavailable(problem)
     try:
         lib = ctypes.CDLL(str(target))
     except OSError as error:

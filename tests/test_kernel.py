@@ -749,6 +749,35 @@ def test_a_shared_or_foreign_cached_kernel_is_not_loaded(monkeypatch, tmp_path, 
         kernel.load_library()
 
 
+def test_a_fresh_build_follows_the_trust_rule_of_a_cached_load(monkeypatch, tmp_path,
+                                                                fresh_library):
+    """Cache safety of a fresh build: with no kernel cached yet, a DUCK_ENV_CACHE folder
+    that anyone may write to (not sticky) is refused before anything is compiled into it
+    (``auto`` falls back to NumPy with the warning; the folder stays empty); a sticky
+    shared folder (like /tmp) is accepted: the kernel is built there, with no leftovers,
+    not writable by others, and loaded."""
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv("DUCK_ENV_CACHE", str(shared))
+    with pytest.raises(kernel.KernelUnavailable, match="writable by everyone"):
+        kernel.load_library()
+    kernel.load_library.cache_clear()
+    with pytest.warns(kernel.KernelFallbackWarning, match="writable by everyone"):
+        assert kernel.resolve_backend("auto") == "numpy"
+    assert list(shared.iterdir()) == []
+
+    kernel.load_library.cache_clear()
+    kernel._warn_fallback.cache_clear()
+    shared.chmod(0o1777)
+    lib = kernel.load_library()
+    built = Path(lib._name)
+    assert built.parent == shared and kernel._intact(built)
+    assert sorted(shared.iterdir()) == [built, built.with_name(built.name + ".sha256")]
+    assert not built.stat().st_mode & 0o022
+    assert kernel.resolve_backend("c") == "c"
+
+
 def test_ctypes_mirrors_match_the_c_structs_field_by_field(monkeypatch):
     """Layout contract: kernel.py's ctypes mirrors have the C structs' fields in the same
     order at the same offsets; a mirror with two fields swapped (same size, so a size
