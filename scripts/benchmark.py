@@ -133,7 +133,8 @@ def ppo_frames_per_second(kinds: list[str], timesteps: int) -> dict[str, float]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import algo_kwargs, default_config, make_vec_env
+    from agents.training.config import algo_kwargs, default_config
+    from agents.training.envs import make_vec_env
 
     config = default_config("ppo")
     torch.set_num_threads(config["torch_threads"])

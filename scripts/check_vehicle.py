@@ -27,10 +27,10 @@ import dataclasses
 from tqdm import tqdm
 
 import duck_env
-from agents.convergence import trained_env
-from agents.limits import HARSH_DRIVES, run_limits
-from agents.loading import load_policy
-from agents.paper import run_metrics, run_prescribed, run_torque
+from agents.evaluation.limits import HARSH_DRIVES, run_limits
+from agents.paper.convergence import trained_env
+from agents.paper.experiment import run_metrics, run_prescribed, run_torque
+from agents.policies.loading import load_policy
 from duck_env import DuckConfig
 
 

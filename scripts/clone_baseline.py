@@ -5,7 +5,7 @@
     duck-train --env-id duck_env/DuckHeading-v1 --init-from runs/clones/heading \
         --hp gamma=0.99 --hp gae_lambda=0.95
 
-(:func:`agents.cloning.clone`: baseline rollouts on the native vector env, the PPO
+(:func:`agents.training.cloning.clone`: baseline rollouts on the native vector env, the PPO
 policy's action mean fitted to the baseline's actions and its value function to the
 discounted returns.) The committed task gaits were made this way: 100,000 steps for
 DuckHeading-v1 and 150,000 for DuckWaypoint-v1, 15 epochs, seed 0.
@@ -17,8 +17,8 @@ import argparse
 from pathlib import Path
 
 import duck_env
-from agents.cloning import clone
-from agents.training import resolve_config
+from agents.training.cloning import clone
+from agents.training.config import resolve_config
 
 
 def main(argv: list[str] | None = None) -> Path:

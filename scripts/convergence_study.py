@@ -19,7 +19,7 @@ import dataclasses
 
 from tqdm import tqdm
 
-from agents.convergence import CONTROL_STEP, distance_at
+from agents.paper.convergence import CONTROL_STEP, distance_at
 from duck_env import DuckConfig
 
 

@@ -16,8 +16,8 @@ import gymnasium as gym
 import numpy as np
 
 import duck_env
-from agents.evaluation import rollout
-from agents.loading import load_policy
+from agents.evaluation.rollouts import rollout
+from agents.policies.loading import load_policy
 
 STEADY_STEPS = 500  # the last 10 s of 20-ms steps
 OVERRIDE = 0.01  # |action − applied command| above this: the drive capped the command

@@ -4,10 +4,10 @@
         --model agents/pretrained/ppo_duckheading_v1 --episodes 20 --out results/heading
 
 Runs ``--episodes`` seeded episodes (seeds 0, 1, ...) of the baseline
-(:class:`agents.steering.HeadingController`) and of each ``--model``, prints a markdown
+(:class:`agents.policies.steering.HeadingController`) and of each ``--model``, prints a markdown
 table (success, time to goal, holding error or distance left, path length, electrical
 cost of transport) and writes ``results.json``, ``results.md`` and ``paths.png`` (the
-hull's path in the first episodes) to ``--out`` (:func:`agents.task_evaluation.compare`).
+hull's path in the first episodes) to ``--out`` (:func:`agents.evaluation.tasks.compare`).
 ``--randomize`` evaluates in randomized water (``duck_env.randomization``).
 """
 
@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 import duck_env
-from agents.task_evaluation import compare
+from agents.evaluation.tasks import compare
 
 
 def main(argv: list[str] | None = None) -> dict:

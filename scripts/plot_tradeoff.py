@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from agents.plots import plot_distance_vs_cost
+from agents.evaluation.plots import plot_distance_vs_cost
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,8 +16,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
 from tqdm import tqdm  # noqa: E402
 
-from agents.paper import DRIVES, PAPER_AMPLITUDE_DEG  # noqa: E402
-from agents.video import record_video  # noqa: E402
+from agents.paper.experiment import DRIVES, PAPER_AMPLITUDE_DEG  # noqa: E402
+from agents.paper.video import record_video  # noqa: E402
 from duck_env.config import DuckConfig  # noqa: E402
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from agents.paper import (
+from agents.paper.experiment import (
     DRIVES,
     PAPER_AMPLITUDE_DEG,
     PAPER_PERIODS,
@@ -24,8 +24,8 @@ from agents.paper import (
     run_paper_experiment,
     substeps_of,
 )
-from agents.paper_figures import plot_comparison, plot_run
-from agents.paper_report import json_text, markdown_report
+from agents.paper.figures import plot_comparison, plot_run
+from agents.paper.report import json_text, markdown_report
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,13 +16,13 @@ import pytest
 
 pytest.importorskip("rl_zoo3")
 
-HYPERPARAMS = Path(__file__).resolve().parents[1] / "agents" / "zoo" / "ppo.yml"
+HYPERPARAMS = Path(__file__).resolve().parents[1] / "agents" / "training" / "zoo" / "ppo.yml"
 
 
 @pytest.mark.parametrize("env_id", ["duck_env/DuckSwim-v1"])
 def test_zoo_trains_with_the_shipped_file_and_its_model_loads_normalized(tmp_path, env_id):
     """Client contract: the zoo's own ``train`` runs a few thousand steps on DuckSwim-v1
-    through ``--gym-packages duck_env --conf-file agents/zoo/ppo.yml`` (physics set from
+    through ``--gym-packages duck_env --conf-file agents/training/zoo/ppo.yml`` (physics set from
     the YAML-style nested dict), and ``agents.load_policy`` finds the run's
     ``vecnormalize.pkl`` in the zoo's layout; without it, it refuses loudly."""
     logs = tmp_path / "logs"

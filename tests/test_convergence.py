@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.convergence import distance_at
+from agents.paper.convergence import distance_at
 from duck_env import DuckConfig
 
 GAIT = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckswim_v1"

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from agents import SinusoidalPolicy
-from agents.evaluate_cli import main
-from agents.evaluation import evaluate, gait_stats
+from agents.cli.evaluate import main
+from agents.evaluation.rollouts import evaluate, gait_stats
 
 ENV_ID = "duck_env:duck_env/DuckSwim-v0"
 PRETRAINED_ROOT = Path(__file__).resolve().parents[1] / "agents" / "pretrained"

@@ -14,7 +14,7 @@ import pytest
 from conftest import ENV_ID_V0
 
 from agents import SinusoidalPolicy
-from agents.evaluation import rollout
+from agents.evaluation.rollouts import rollout
 from duck_env import DuckConfig, DuckSim, hydro
 
 SLOPE = 3.5  # 2π / (1 + 2/A) for the default 10 × 4 cm fin

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from agents.paper import (
+from agents.paper.experiment import (
     DRIVES,
     PAPER_PERIODS,
     SPIKE_INDEX,
@@ -21,7 +21,7 @@ from agents.paper import (
     run_paper_experiment,
     run_prescribed,
 )
-from agents.paper_report import json_report, markdown_report
+from agents.paper.report import json_report, markdown_report
 from duck_env import DuckConfig, DuckSim
 from duck_env.rigs import PrescribedShaftDrive, sampled, sinusoid
 
@@ -210,7 +210,7 @@ def test_video_shows_the_fins_moving(tmp_path):
     (11 for 0.4 s at 25 fps) of the requested size, and consecutive frames differ (the
     feet and fins move)."""
     imageio = pytest.importorskip("imageio.v2")
-    from agents.video import record_video
+    from agents.paper.video import record_video
 
     path = record_video(tmp_path / "clip.mp4", period=1.0, seconds=0.4, width=160,
                         height=128, fps=25)

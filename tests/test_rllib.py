@@ -62,7 +62,7 @@ def test_ppo_trains_on_a_two_node_cluster_one_kernel_thread_per_runner(two_node_
     of 25-step episodes give finite mean returns."""
     run_dir = tmp_path / "rllib"
     subprocess.run(
-        [sys.executable, "-m", "agents.train_cli", "--engine", "rllib",
+        [sys.executable, "-m", "agents.cli.train", "--engine", "rllib",
          "--address", two_node_cluster, "--iterations", "3", "--num-env-runners", "2",
          "--envs-per-runner", "2", "--env", "episode_seconds=0.5",
          "--hp", "train_batch_size_per_learner=200", "--hp", "minibatch_size=50",

@@ -1,4 +1,4 @@
-"""Loading committed and trained gaits without unpickling (agents.safe_policy)."""
+"""Loading committed and trained gaits without unpickling (agents.policies.safe_policy)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from agents import load_policy
-from agents.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, WEIGHTS_FILE
+from agents.policies.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, WEIGHTS_FILE
 
 PRETRAINED = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
 GAITS = ("ppo_duckswim_v0", "ppo_duckswim_v1", "ppo_duckswim_v1_energy")

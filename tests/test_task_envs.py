@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import duck_env
-from agents.steering import HeadingController
-from agents.task_evaluation import task_rollout
+from agents.evaluation.tasks import task_rollout
+from agents.policies.steering import HeadingController
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
 from duck_env.randomization import Randomization
 from duck_env.tasks import HoldHeading, ReachWaypoint

@@ -12,14 +12,10 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 from agents import load_policy  # noqa: E402
-from agents.evaluation import evaluate  # noqa: E402
-from agents.train_cli import run  # noqa: E402
-from agents.training import (  # noqa: E402
-    latest_checkpoint,
-    learning_rate_schedule,
-    read_eval_log,
-    resolve_config,
-)
+from agents.cli.train import run  # noqa: E402
+from agents.evaluation.rollouts import evaluate  # noqa: E402
+from agents.training.config import learning_rate_schedule, resolve_config  # noqa: E402
+from agents.training.run_files import latest_checkpoint, read_eval_log  # noqa: E402
 
 ENV_ID = "duck_env:duck_env/DuckSwim-v0"
 # A few thousand steps on 2-s episodes: enough to exercise every callback.
@@ -126,7 +122,7 @@ def test_clock_wrapper_model_runs_on_bare_env(tmp_path):
 
 
 def test_subproc_vec_env_steps():
-    from agents.training import make_vec_env
+    from agents.training.envs import make_vec_env
 
     venv = make_vec_env(resolve_config("ppo", assignments=["env_kwargs.episode_seconds=0.1"]),
                         n_envs=2, kind="subproc")
@@ -142,7 +138,7 @@ def test_subproc_vec_env_steps():
 def test_native_vec_env_matches_dummy_in_training_setup():
     """vec_env='native' is the same MDP as the default 'dummy': with the same seed and
     actions both give identical observations, rewards, dones and episode statistics."""
-    from agents.training import make_vec_env
+    from agents.training.envs import make_vec_env
 
     config = resolve_config("ppo", assignments=["env_kwargs.episode_seconds=0.1"])
     dummy = make_vec_env(config, n_envs=2, kind="dummy")
@@ -176,7 +172,8 @@ def test_init_from_starts_at_the_given_policy(tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import MODEL_FILE, warm_start
+    from agents.training.run_files import MODEL_FILE
+    from agents.training.sb3 import warm_start
 
     source = tmp_path / "source"
     run(["--total-timesteps", "512", "--run-dir", str(tmp_path / "a"), "--export", str(source),
@@ -210,7 +207,7 @@ def test_resume_skips_damaged_checkpoints_and_torn_logs(tmp_path):
     import pickle
     import zipfile
 
-    from agents.run_files import read_config
+    from agents.training.run_files import read_config
 
     folder = tmp_path / "checkpoints"
     folder.mkdir()
@@ -247,7 +244,7 @@ def test_runs_killed_at_random_moments_resume_and_keep_their_time(tmp_path):
     import time
 
     run_dir = tmp_path / "run"
-    base = [sys.executable, "-m", "agents.train_cli", "--total-timesteps", "8000",
+    base = [sys.executable, "-m", "agents.cli.train", "--total-timesteps", "8000",
             "--hp", "n_steps=256", "--hp", "batch_size=128", "--no-final-eval",
             "--checkpoint-freq", "500", "--eval-freq", "2000", "--eval-episodes", "1",
             "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
@@ -293,7 +290,7 @@ def test_resume_takes_the_newest_sealed_checkpoint(tmp_path):
     import pickle
     import zipfile
 
-    from agents.run_files import write_manifest
+    from agents.training.run_files import write_manifest
 
     folder = tmp_path / "checkpoints"
     folder.mkdir()
@@ -320,7 +317,7 @@ def test_init_from_a_forward_gait_on_a_task_with_more_inputs_starts_as_that_gait
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.training import warm_start
+    from agents.training.sb3 import warm_start
 
     gait = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckswim_v1"
     venv = VecNormalize(DummyVecEnv([lambda: gym.make("duck_env/DuckHeading-v1")]))
@@ -341,8 +338,8 @@ def test_a_clone_of_the_steering_baseline_acts_as_it_does(tmp_path):
     """Behaviour cloning contract: a PPO policy fitted to the steering baseline's actions
     on DuckHeading-v1 reproduces them on the states it was fitted on (mean error < 0.05
     of the action range) and is written as a policy folder that loads (safe format)."""
-    from agents.cloning import clone, rollout_dataset
-    from agents.steering import HeadingController
+    from agents.policies.steering import HeadingController
+    from agents.training.cloning import clone, rollout_dataset
 
     folder = clone("duck_env/DuckHeading-v1", tmp_path / "clone", steps=6000, num_envs=4,
                    epochs=10)

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from conftest import ENV_ID
 
-from agents.limits import LimitRecorder, Limits, run_limits
-from agents.paper import run_metrics, run_prescribed, run_torque
+from agents.evaluation.limits import LimitRecorder, Limits, run_limits
+from agents.paper.experiment import run_metrics, run_prescribed, run_torque
 from duck_env import DuckConfig, DuckSim
 from duck_env.servo import TravelLimit, travel_limited_command
 

@@ -103,7 +103,7 @@ def test_sb3_adapter_matches_dummy_vec_env():
     adapter over the native env equals SB3's DummyVecEnv of single envs bit for bit."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.native_vec_env import DuckSwimSB3VecEnv
+    from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
     n = 3
     reference = DummyVecEnv([lambda: gym.make(ENV_ID, episode_seconds=0.5)] * n)
@@ -132,7 +132,7 @@ def test_sb3_ppo_learns_on_adapter():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.native_vec_env import DuckSwimSB3VecEnv
+    from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
     env = VecNormalize(DuckSwimSB3VecEnv(4, episode_seconds=2.0))
     model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=2, seed=0, verbose=0)
@@ -327,7 +327,7 @@ def test_same_step_autoreset_matches_gymnasiums_sync_vector_env(env_id, task):
 def test_sb3_adapter_refuses_an_autoreset_mode_of_its_own():
     """The SB3 adapter resets finished sub-envs itself (SB3's same-step reset, through
     reset_at), so it needs the env's next-step mode and names the argument otherwise."""
-    from agents.native_vec_env import DuckSwimSB3VecEnv
+    from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
     with pytest.raises(ValueError, match="autoreset_mode must be NextStep"):
         DuckSwimSB3VecEnv(2, autoreset_mode="SameStep")

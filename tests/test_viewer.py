@@ -46,7 +46,7 @@ def test_duck_view_draws_the_swimming_vehicle_in_a_window(tmp_path):
         blank = read_xwd(framebuffer)
         assert blank.std() < 1.0  # nothing drawn yet
         env = {**os.environ, "DISPLAY": display, "MUJOCO_GL": "glfw"}
-        viewer = subprocess.Popen([sys.executable, "-m", "agents.viewer", "--frames", "300",
+        viewer = subprocess.Popen([sys.executable, "-m", "agents.cli.view", "--frames", "300",
                                    "--speed", "5"],
                                   env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         drawn, deadline = None, time.time() + 90
@@ -71,7 +71,7 @@ def test_duck_view_without_a_display_says_how_to_get_one(monkeypatch):
     """Bad environment: no DISPLAY gives a clear error naming xvfb-run, not a crash."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env["MUJOCO_GL"] = "glfw"
-    result = subprocess.run([sys.executable, "-m", "agents.viewer", "--frames", "1"], env=env,
+    result = subprocess.run([sys.executable, "-m", "agents.cli.view", "--frames", "1"], env=env,
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "xvfb-run" in result.stderr
 

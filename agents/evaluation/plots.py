@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from agents.evaluation import PolicyEvaluation, gait_stats  # noqa: E402
+from agents.evaluation.rollouts import PolicyEvaluation, gait_stats  # noqa: E402
 
 FOOT_STYLE = (("left", "tab:blue", "-"), ("right", "tab:orange", "--"))
 

@@ -20,8 +20,8 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 import duck_env
-from agents.evaluation import cost_of_transport, positive_work
-from agents.sinusoidal import SinusoidalPolicy
+from agents.evaluation.rollouts import cost_of_transport, positive_work
+from agents.policies.sinusoidal import SinusoidalPolicy
 from duck_env.config import DuckConfig
 from duck_env.recording import SubstepRecorder, Trace
 from duck_env.rigs import PrescribedShaftDrive, Trajectory, sinusoid

@@ -1,6 +1,6 @@
 """Baseline steering on the paper's drive: turn by stroking one foot wider than the other.
 
-Both feet follow the paper's sinusoid (:class:`~agents.sinusoidal.SinusoidalPolicy`, t0 =
+Both feet follow the paper's sinusoid (:class:`~agents.policies.sinusoidal.SinusoidalPolicy`, t0 =
 1 s, in phase); the amplitudes differ in proportion to the heading error e (rad):
 
     S_left = clip(S0 (1 + k), S_min, S_max),   S_right = clip(S0 (1 − k), S_min, S_max),
@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.env_access import env_attribute
-from agents.sinusoidal import SinusoidalPolicy
+from agents.policies.env_access import env_attribute
+from agents.policies.sinusoidal import SinusoidalPolicy
 from duck_env.tasks import HoldHeading, ReachWaypoint
 
 

@@ -18,7 +18,7 @@ matplotlib.use("Agg")  # files only; no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from agents.paper import PaperExperiment, PaperRun  # noqa: E402
+from agents.paper.experiment import PaperExperiment, PaperRun  # noqa: E402
 from duck_env.config import DuckConfig  # noqa: E402
 
 PERIOD_COLOURS = {2.0: "tab:blue", 1.0: "tab:red"}

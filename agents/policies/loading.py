@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.env_access import batch_and_clock, env_attribute
-from agents.safe_policy import ARCHITECTURE_FILE, WEIGHTS_FILE, has_safe_files, load_safe
-from agents.wrappers import clock_features
+from agents.policies.env_access import batch_and_clock, env_attribute
+from agents.policies.safe_policy import ARCHITECTURE_FILE, WEIGHTS_FILE, has_safe_files, load_safe
+from agents.policies.wrappers import clock_features
 
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
@@ -26,7 +26,7 @@ class TrainedPolicy:
     ``predict`` has the signature of :class:`agents.SinusoidalPolicy` (and SB3's): it
     takes an observation (obs_dim,) or a batch (n, obs_dim), applies the training run's
     VecNormalize observation statistics (frozen), appends the clock features if the model
-    was trained with :class:`agents.wrappers.ClockObservation`, and returns the action(s)
+    was trained with :class:`agents.policies.wrappers.ClockObservation`, and returns the action(s)
     and the new state: each episode's clock (s since reset), as the baseline's.
     """
 
@@ -97,7 +97,7 @@ def _warn_pickle(model_path: Path) -> None:
     _warned.add(resolved)
     warnings.warn(f"loading {model_path} unpickles it, which runs any code it holds: load only "
                   "models you trust (folders in the safe format load without unpickling: "
-                  "agents.safe_policy)", UserWarning, stacklevel=3)
+                  "agents.policies.safe_policy)", UserWarning, stacklevel=3)
 
 
 class _ZooLoader(yaml.SafeLoader):
@@ -145,7 +145,7 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
     and unpickling executes whatever the file's author put in it; a planted model runs
     with your rights and can leave the evaluation looking normal. A folder that also holds
     the safe format (``policy.pt``, ``policy.json``, ``normalization.npz``:
-    :mod:`agents.safe_policy`, written by ``duck-train`` and shipped with the committed
+    :mod:`agents.policies.safe_policy`, written by ``duck-train`` and shipped with the committed
     gaits) is loaded from those files without unpickling anything; that is the default.
     Loading pickles warns once per file outside this package: load only models from people
     you trust.
@@ -173,7 +173,7 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
     if safe:
         if not has_safe_files(folder):
             raise FileNotFoundError(f"{folder}: no {WEIGHTS_FILE} + {ARCHITECTURE_FILE} (the "
-                                    "safe format, agents.safe_policy)")
+                                    "safe format, agents.policies.safe_policy)")
         config_path = folder / CONFIG_FILE
         config = yaml.safe_load(config_path.read_text()) if config_path.exists() else {}
         model, vecnormalize = load_safe(folder, device)

@@ -1,21 +1,14 @@
-"""``duck-view``: watch the vehicle swim, live, in MuJoCo's viewer (passive mode).
-
-    duck-view                                          # the paper's drive, t0 = 1 s
-    duck-view --model agents/pretrained/ppo_duckswim_v1
-    duck-view --env-id duck_env/DuckHeading-v1         # the steering baseline
+"""MuJoCo's live viewer (passive mode) over a duck_env env, with force arrows; the
+``duck-view`` command (:mod:`agents.cli.view`) parses its arguments.
 
 The env steps the physics (water forces included: the viewer only draws); each control
 step the fin pairs' thrust (green) and the hull's drag (red) are drawn as arrows, and the
 step's ``info`` (time, position, speed, shaft and fin angles, power) as text. Keys: space
-pauses and resumes, backspace resets (a new seed). Needs a display (X11/Wayland, or
-``xvfb-run``) and ``MUJOCO_GL`` unset or ``glfw``. ``--frames N`` stops after N control
-steps (for scripts and tests).
+pauses and resumes, backspace resets (a new seed).
 """
 
 from __future__ import annotations
 
-import argparse
-import os
 import threading
 import time
 from pathlib import Path
@@ -34,16 +27,16 @@ def make_policy(env: Any, model: Path | None, period: float, amplitude: float) -
     """The trained policy in ``model``, else the env's baseline: the steering controller
     on a heading or waypoint task, the paper's drive otherwise."""
     if model is not None:
-        from agents.loading import load_policy
+        from agents.policies.loading import load_policy
 
         return load_policy(model, env)
     from duck_env.tasks import HoldHeading, ReachWaypoint
 
     if isinstance(env.unwrapped.task, (HoldHeading, ReachWaypoint)):
-        from agents.steering import HeadingController
+        from agents.policies.steering import HeadingController
 
         return HeadingController(env, period_s=period, amplitude_deg=amplitude)
-    from agents.sinusoidal import SinusoidalPolicy
+    from agents.policies.sinusoidal import SinusoidalPolicy
 
     return SinusoidalPolicy(env, amplitude_deg=amplitude, period_s=period)
 
@@ -94,28 +87,16 @@ def info_text(info: dict[str, Any], paused: bool) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="duck-view", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env-id", default=duck_env.ENV_ID, choices=duck_env.ENV_IDS)
-    parser.add_argument("--model", type=Path, default=None, help="a trained policy folder")
-    parser.add_argument("--period", type=float, default=1.0, help="baseline t0 (s)")
-    parser.add_argument("--amplitude", type=float, default=60.0, help="baseline S0 (degrees)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
-    parser.add_argument("--frames", type=int, default=None, help="stop after this many steps")
-    parser.add_argument("--ui", action="store_true", help="show the viewer's side panels")
-    args = parser.parse_args(argv)
-    if os.environ.get("MUJOCO_GL", "glfw") != "glfw":
-        parser.error(f"the viewer opens a GLFW window, but MUJOCO_GL={os.environ['MUJOCO_GL']}; "
-                     "unset it (or set MUJOCO_GL=glfw)")
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        parser.error("the viewer needs a display (DISPLAY is unset); run under xvfb-run or "
-                     "record a video instead (scripts/record_video.py)")
+def watch(env_id: str = duck_env.ENV_ID, model: Path | None = None, period: float = 1.0,
+          amplitude: float = 60.0, seed: int = 0, speed: float = 1.0,
+          max_frames: int | None = None, ui: bool = False) -> int:
+    """Open the viewer on ``env_id`` driven by :func:`make_policy` and play episodes
+    (seeds ``seed``, ``seed + 1``, ...) at ``speed`` × real time until the window is
+    closed or ``max_frames`` control steps have run; returns 0."""
     import mujoco.viewer
 
-    env = duck_env.make(args.env_id)
-    policy = make_policy(env, args.model, args.period, args.amplitude)
+    env = duck_env.make(env_id)
+    policy = make_policy(env, model, period, amplitude)
     state = {"paused": False, "reset": False}
 
     def on_key(key: int) -> None:
@@ -124,28 +105,27 @@ def main(argv: list[str] | None = None) -> int:
         elif key == KEY_BACKSPACE:
             state["reset"] = True
 
-    seed = args.seed
     obs, info = env.reset(seed=seed)
     clock, frames = None, 0
     base = env.unwrapped
     with mujoco.viewer.launch_passive(base.model, base.data, key_callback=on_key,
-                                      show_left_ui=args.ui, show_right_ui=args.ui) as viewer:
+                                      show_left_ui=ui, show_right_ui=ui) as viewer:
         with viewer.lock():  # follow the hull
             viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             viewer.cam.trackbodyid = base.sim.index.hull_body
             viewer.cam.distance, viewer.cam.elevation, viewer.cam.azimuth = 0.9, -15.0, 140.0
-        print(f"duck-view: {args.env_id}, {type(policy).__name__}; space pauses, "
+        print(f"duck-view: {env_id}, {type(policy).__name__}; space pauses, "
               f"backspace resets", flush=True)
         wall_start, simulated = time.perf_counter(), 0.0
-        while viewer.is_running() and (args.frames is None or frames < args.frames):
+        while viewer.is_running() and (max_frames is None or frames < max_frames):
             if state["reset"]:
                 seed, state["reset"], clock = seed + 1, False, None
                 obs, info = env.reset(seed=seed)
             # step until the simulated time catches up with the wall clock (× speed), then
             # draw once: a slow (software) renderer then drops frames, not simulated time
-            behind = (time.perf_counter() - wall_start) * args.speed - simulated
+            behind = (time.perf_counter() - wall_start) * speed - simulated
             for _ in range(max(1, min(int(behind / base.dt), 50))):
-                if state["paused"] or (args.frames is not None and frames >= args.frames):
+                if state["paused"] or (max_frames is not None and frames >= max_frames):
                     break
                 action, clock = policy.predict(obs, clock)
                 obs, _, terminated, truncated, info = env.step(action)
@@ -155,12 +135,12 @@ def main(argv: list[str] | None = None) -> int:
                     seed, clock = seed + 1, None
                     obs, _ = env.reset(seed=seed)
             if state["paused"]:
-                wall_start = time.perf_counter() - simulated / args.speed
+                wall_start = time.perf_counter() - simulated / speed
             with viewer.lock():
                 draw_forces(viewer.user_scn, env, info)
             viewer.set_texts((None, None, info_text(info, state["paused"]), None))
             viewer.sync()
-            ahead = simulated / args.speed - (time.perf_counter() - wall_start)
+            ahead = simulated / speed - (time.perf_counter() - wall_start)
             if ahead > 0:
                 time.sleep(ahead)
     # close() only asks the viewer's thread to stop; GLFW must not be torn down (at exit,
@@ -171,6 +151,3 @@ def main(argv: list[str] | None = None) -> int:
     env.close()
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

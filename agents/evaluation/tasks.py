@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import duck_env
-from agents.evaluation import positive_work
+from agents.evaluation.rollouts import positive_work
 from duck_env.tasks import HoldHeading, ReachWaypoint
 
 HEADING_TOLERANCE = math.radians(10.0)
@@ -142,9 +142,9 @@ def compare(env_id: str, models: list[str], episodes: int = 20, out: str | Path 
     ``results.json``, ``results.md`` (the :func:`markdown_table`) and ``paths.png``."""
     from tqdm import tqdm
 
-    from agents.loading import load_policy
-    from agents.plots import plot_paths
-    from agents.steering import HeadingController
+    from agents.evaluation.plots import plot_paths
+    from agents.policies.loading import load_policy
+    from agents.policies.steering import HeadingController
 
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")

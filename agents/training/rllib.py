@@ -18,7 +18,6 @@ mean episode return, wall time) and an RLlib checkpoint in ``--run-dir``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import time
@@ -26,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import duck_env
-from agents.settings import build_env_kwargs, parse_assignment, set_path
+from agents.training.settings import build_env_kwargs
 
 RESULTS_FILE = "results.json"
 
@@ -141,40 +140,3 @@ def train_rllib(env_id: str = duck_env.ENV_ID, *, address: str | None = None,
         return summary
     finally:
         ray.shutdown()
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        prog="duck-train --engine rllib", description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env-id", default=duck_env.ENV_ID)
-    parser.add_argument("--address", default=None,
-                        help="Ray cluster (HOST:PORT or 'auto'); default: a local Ray")
-    parser.add_argument("--iterations", type=int, default=10)
-    parser.add_argument("--num-env-runners", type=int, default=2)
-    parser.add_argument("--envs-per-runner", type=int, default=4)
-    parser.add_argument("--cpus-per-runner", type=float, default=1.0,
-                        help="Ray CPUs per runner; also its kernel's threads (floor, >= 1)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
-                        help="PPOConfig.training() argument, e.g. lr=1e-4")
-    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
-                        help="env kwarg (dotted for config fields: config.rho=1025)")
-    parser.add_argument("--run-dir", default="runs/rllib")
-    args = parser.parse_args(argv)
-    hyperparams: dict[str, Any] = {}
-    for text in args.hp:
-        path, value = parse_assignment(text)
-        hyperparams[".".join(path)] = value  # parse_assignment reads 3e-4 as a number
-    env_kwargs: dict[str, Any] = {}
-    for text in args.env:
-        path, value = parse_assignment(text)
-        set_path(env_kwargs, path, value)
-    train_rllib(args.env_id, address=args.address, iterations=args.iterations,
-                num_env_runners=args.num_env_runners, envs_per_runner=args.envs_per_runner,
-                cpus_per_runner=args.cpus_per_runner, env_kwargs=env_kwargs, seed=args.seed,
-                hyperparams=hyperparams, run_dir=args.run_dir)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,31 +1,9 @@
 """Train a DuckSwim gait (v1 by default) with stable-baselines3 (PPO by default, SAC too).
 
-The run is described by one nested config (a dict, written to ``<run>/config.yaml``):
-
-* ``algo``, ``total_timesteps``, ``seed``, ``n_envs``, ``vec_env`` (``native``,
-  ``dummy`` or ``subproc``), ``torch_threads`` (per process), ``clock_period``
-  (``null``, or a period in s for :class:`agents.wrappers.ClockObservation`);
-* ``normalize``: :class:`~stable_baselines3.common.vec_env.VecNormalize` arguments
-  (its ``gamma`` is the algorithm's);
-* ``hyperparams``: keyword arguments of ``PPO`` / ``SAC`` (``policy_kwargs`` may name
-  ``activation_fn`` as ``tanh``/``relu``/...; ``learning_rate`` may be ``lin_6e-4``,
-  a linear decay as in rl-baselines3-zoo);
-* ``env_kwargs``: ``gymnasium.make`` keyword arguments of the env; ``config`` may be a
-  nested dict of :class:`duck_env.DuckConfig` fields (``{mechanism: {torque_limit: 2.0}}``);
-* ``eval``: ``freq`` (env steps), ``episodes``, ``final_episodes``; ``checkpoint_freq``
-  (env steps).
-
-Defaults start from rl-baselines3-zoo's PPO Swimmer settings (a MuJoCo swimmer with a
-similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.98,
-learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
-
-The 4 envs run in the batched native vector env (``vec_env: native``) by default: the
-same MDP as a ``DummyVecEnv`` of single envs bit for bit (a full 1 M-step run gave
-identical policy weights either way, on the NumPy backend). ``vec_env: dummy`` steps
-single envs in this process.
-``vec_env: subproc`` (``--vec-env subproc``) uses worker processes, with
-``torch_threads`` (1) torch threads and one BLAS thread in each, for machines with more
-cores or slower env steps.
+:func:`train` runs (or resumes) a run described by one nested config
+(:mod:`agents.training.config`) in the VecEnvs of :mod:`agents.training.envs`;
+:func:`warm_start` starts it from a policy folder, :func:`final_evaluation` compares its
+best policy with the paper's drive, :func:`export_policy` copies it out.
 """
 
 from __future__ import annotations
@@ -36,19 +14,24 @@ import json
 import os
 import pickle
 import platform
-import re
 import shutil
 import sys
 import time
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 import duck_env
-from agents.run_files import (
+from agents.policies.safe_policy import (
+    ARCHITECTURE_FILE,
+    NORMALIZATION_FILE,
+    WEIGHTS_FILE,
+    has_safe_files,
+)
+from agents.training.config import algo_kwargs, validate_config
+from agents.training.envs import make_vec_env, vec_env_kind
+from agents.training.run_files import (
     CONFIG_FILE,
     EVAL_LOG,
     MODEL_FILE,
@@ -61,250 +44,13 @@ from agents.run_files import (
     save_policy_dir,
     write_config,
 )
-from agents.safe_policy import (
-    ARCHITECTURE_FILE,
-    NORMALIZATION_FILE,
-    WEIGHTS_FILE,
-    has_safe_files,
-)
-from agents.settings import (
-    as_number,
-    build_env_kwargs,
-    numbers_in,
-    parse_assignment,
-    set_path,
-)
-
-COMMON_DEFAULTS: dict[str, Any] = {
-    "env_id": duck_env.ENV_ID,
-    "total_timesteps": 1_000_000,
-    "seed": 0,
-    "n_envs": 4,
-    "vec_env": "native",
-    "torch_threads": 1,
-    "device": "cpu",
-    "clock_period": None,
-    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "clip_reward": 10.0},
-    "env_kwargs": {},
-    "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10},
-    "checkpoint_freq": 50_000,
-    # warm start: a policy folder (model.zip + vecnormalize.pkl) whose weights and
-    # observation statistics the run starts from (rl-zoo's --trained-agent); null: fresh
-    "init_from": None,
-}
-
-ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
-    # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer: normalize, n_envs 4, n_steps 1024,
-    # batch_size 256, gamma 0.9999, gae_lambda 0.98, learning_rate 6e-4 (1 M steps).
-    "ppo": {
-        "hyperparams": {
-            "policy": "MlpPolicy",
-            "n_steps": 1024,
-            "batch_size": 256,
-            "gamma": 0.9999,
-            "gae_lambda": 0.98,
-            "learning_rate": 6e-4,
-            "n_epochs": 10,
-            "ent_coef": 0.0,
-            "clip_range": 0.2,
-        },
-    },
-    # SB3/zoo SAC MuJoCo settings (zoo's Swimmer SAC also uses gamma 0.9999). One gradient
-    # step per env step makes SAC ~10x slower per step than PPO on CPU.
-    "sac": {
-        "hyperparams": {
-            "policy": "MlpPolicy",
-            "learning_rate": 3e-4,
-            "buffer_size": 300_000,
-            "learning_starts": 10_000,
-            "batch_size": 256,
-            "gamma": 0.9999,
-            "tau": 0.005,
-            "train_freq": 1,
-            "gradient_steps": 1,
-        },
-        "checkpoint_freq": 25_000,
-    },
-}
-
-
-# ---------------------------------------------------------------------------------------
-# Config
-# ---------------------------------------------------------------------------------------
-def _merge(base: dict, override: dict) -> dict:
-    """Recursive dict merge (override wins); returns a new dict."""
-    out = copy.deepcopy(base)
-    for key, value in override.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
-def default_config(algo: str = "ppo") -> dict[str, Any]:
-    """The full default config of ``algo`` (``ppo`` or ``sac``)."""
-    algo = algo.lower()
-    if algo not in ALGO_DEFAULTS:
-        raise ValueError(f"algo={algo!r} is not one of {sorted(ALGO_DEFAULTS)}")
-    return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
-
-
-# Per-env defaults over the algorithm's. The tasks' rewards are dense and their episodes
-# long (a heading error costs every step), so a 2-s horizon (gamma 0.99) learns in 1 M
-# steps where the forward task's 0.9999 did not (docs/tasks.md).
-ENV_DEFAULTS: dict[str, dict[str, Any]] = {
-    duck_env.HEADING_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
-    duck_env.WAYPOINT_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
-}
-
-
-def resolve_config(
-    algo: str | None = None,
-    yaml_path: str | os.PathLike | None = None,
-    overrides: dict[str, Any] | None = None,
-    assignments: list[str] | None = None,
-) -> dict[str, Any]:
-    """Defaults of the algorithm < the env's (:data:`ENV_DEFAULTS`) < YAML file <
-    ``overrides`` (nested dict) < ``a.b=v``."""
-    file_cfg: dict[str, Any] = {}
-    if yaml_path is not None:
-        file_cfg = yaml.safe_load(Path(yaml_path).read_text()) or {}
-        if not isinstance(file_cfg, dict):
-            raise ValueError(f"{yaml_path}: expected a mapping at the top level")
-        file_cfg = numbers_in(file_cfg)  # 1e-3 is a string to YAML 1.1
-    chosen = algo or file_cfg.get("algo") or "ppo"
-    config = default_config(chosen)
-    # the env's own defaults (as the zoo keeps hyperparameters per env), below the file's
-    env_id = (overrides or {}).get("env_id") or file_cfg.get("env_id") or config["env_id"]
-    config = _merge(config, ENV_DEFAULTS.get(env_id, {}))
-    config = _merge(config, file_cfg)
-    config["algo"] = chosen.lower()
-    config = _merge(config, overrides or {})
-    for text in assignments or []:
-        path, value = parse_assignment(text)
-        set_path(config, path, value)
-    validate_config(config)
-    return config
-
-
-def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
-    """``ValueError`` naming the first invalid setting; ``starting``: the run starts now
-    (its ``init_from`` folder must then exist; a resumed run no longer needs it)."""
-    if config["algo"] not in ALGO_DEFAULTS:
-        raise ValueError(f"algo={config['algo']!r} is not one of {sorted(ALGO_DEFAULTS)}")
-    for key in ("total_timesteps", "n_envs", "checkpoint_freq"):
-        if not (isinstance(config[key], int) and config[key] >= 1):
-            raise ValueError(f"{key} must be an integer >= 1, got {config[key]!r}")
-    if config["vec_env"] not in ("subproc", "dummy", "native"):
-        raise ValueError(
-            f"vec_env must be 'subproc', 'dummy' or 'native', got {config['vec_env']!r}"
-        )
-    period = config.get("clock_period")
-    if period is not None and not (isinstance(period, (int, float)) and period > 0):
-        raise ValueError(f"clock_period must be null or > 0, got {period!r}")
-    if config["env_id"] not in duck_env.ENV_IDS:
-        raise ValueError(f"env_id must be one of {list(duck_env.ENV_IDS)}, "
-                         f"got {config['env_id']!r}")
-    build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
-    init_from = config.get("init_from")
-    if starting and init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
-        raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
-                         f"{init_from!r}")
-
-
-
-
-
-# ---------------------------------------------------------------------------------------
-# Envs
-# ---------------------------------------------------------------------------------------
-def _make_env(env_id: str, env_kwargs: dict[str, Any], clock_period: float | None,
-              torch_threads: int):
-    """One monitored env (called in the worker process of a SubprocVecEnv)."""
-    import torch
-    from stable_baselines3.common.monitor import Monitor
-
-    from agents.wrappers import ClockObservation
-
-    torch.set_num_threads(torch_threads)
-    env = duck_env.make(env_id, **build_env_kwargs(env_kwargs))
-    if clock_period is not None:
-        env = ClockObservation(env, clock_period)
-    return Monitor(env)
-
-
-def vec_env_kind(config: dict[str, Any]) -> str:
-    """The VecEnv kind a run uses: ``config["vec_env"]``, except that the clock wrapper
-    (a per-env Gymnasium wrapper) needs single envs, so ``native`` becomes ``dummy``."""
-    if config["vec_env"] == "native" and config.get("clock_period") is not None:
-        return "dummy"
-    return config["vec_env"]
-
-
-def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None):
-    """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    n_envs = config["n_envs"] if n_envs is None else n_envs
-    kind = vec_env_kind(config) if kind is None else kind
-    thunk = partial(_make_env, config["env_id"], config["env_kwargs"],
-                    config.get("clock_period"), config["torch_threads"])
-    if kind == "native":
-        # All vehicles in one DuckSwimVectorEnv: one vectorized hydrodynamics pass.
-        from stable_baselines3.common.vec_env import VecMonitor
-
-        from agents.native_vec_env import DuckSwimSB3VecEnv
-
-        return VecMonitor(DuckSwimSB3VecEnv(n_envs, env_id=config["env_id"],
-                                            **build_env_kwargs(config["env_kwargs"])))
-    if kind == "subproc" and n_envs > 1:
-        # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ.setdefault(var, "1")
-        return SubprocVecEnv([thunk] * n_envs)
-    return DummyVecEnv([thunk] * n_envs)
+from agents.training.settings import build_env_kwargs
 
 
 def _algo_class(algo: str):
     from stable_baselines3 import PPO, SAC
 
     return {"ppo": PPO, "sac": SAC}[algo]
-
-
-def learning_rate_schedule(value: Any) -> Any:
-    """A learning rate (number) or ``lin_<initial>`` (linear decay to 0) as SB3 takes it."""
-    value = as_number(value)  # a YAML file's 3e-4 arrives as a string
-    if isinstance(value, str):
-        match = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
-        if not match:
-            raise ValueError(f"learning-rate schedule {value!r}: use a number or lin_<initial>")
-        initial = float(match.group(1))
-        return lambda progress_remaining: progress_remaining * initial
-    return value
-
-
-def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
-    """``PPO``/``SAC`` keyword arguments from ``config["hyperparams"]``."""
-    import torch
-
-    kwargs = copy.deepcopy(config["hyperparams"])
-    for key in ("learning_rate", "clip_range"):
-        if key in kwargs:
-            kwargs[key] = learning_rate_schedule(kwargs[key])
-    policy_kwargs = kwargs.get("policy_kwargs")
-    if isinstance(policy_kwargs, str):
-        policy_kwargs = yaml.safe_load(policy_kwargs)
-    if isinstance(policy_kwargs, dict) and isinstance(policy_kwargs.get("activation_fn"), str):
-        name = policy_kwargs["activation_fn"]
-        activations = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU,
-                       "leaky_relu": torch.nn.LeakyReLU, "silu": torch.nn.SiLU}
-        if name.lower() not in activations:
-            raise ValueError(f"activation_fn={name!r} is not one of {sorted(activations)}")
-        policy_kwargs = {**policy_kwargs, "activation_fn": activations[name.lower()]}
-    if policy_kwargs is not None:
-        kwargs["policy_kwargs"] = policy_kwargs
-    return kwargs
 
 
 def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
@@ -327,14 +73,6 @@ def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
         eval_cb.evaluations_results = data["results"][keep].tolist()
         eval_cb.evaluations_length = data["ep_lengths"][keep].tolist()
 
-
-# ---------------------------------------------------------------------------------------
-# Training
-# ---------------------------------------------------------------------------------------
-def default_run_dir(config: dict[str, Any], root: str | os.PathLike = "runs") -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    name = config["env_id"].split("/")[-1].lower().replace("-", "_")  # duckswim_v1, ...
-    return Path(root) / f"{config['algo']}_{name}_seed{config['seed']}_{stamp}"
 
 
 def train(
@@ -419,7 +157,12 @@ def train(
         if config.get("init_from") is not None:
             warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
-    from agents.callbacks import Checkpoint, DistanceEvalCallback, SavePolicyDir, SessionClock
+    from agents.training.callbacks import (
+        Checkpoint,
+        DistanceEvalCallback,
+        SavePolicyDir,
+        SessionClock,
+    )
 
     t0 = time.time()
     start_steps = int(model.num_timesteps)
@@ -510,7 +253,7 @@ def warm_start(model: Any, venv: Any, folder: Path) -> None:
 
 
 def expand_policy(model: Any, venv: Any, folder: Path) -> None:
-    """Load the safe-format policy in ``folder`` (:mod:`agents.safe_policy`, no
+    """Load the safe-format policy in ``folder`` (:mod:`agents.policies.safe_policy`, no
     unpickling) into ``model`` whose observation has the same entries plus more at the
     end: the input layers' weights for the new entries start at zero, so the policy and
     value function start as the given ones; the VecNormalize statistics of the old
@@ -551,14 +294,14 @@ def expand_policy(model: Any, venv: Any, folder: Path) -> None:
 
 def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
     """Compare ``best/`` with the paper's drive at t0 = 1 s (on a heading or waypoint task:
-    with the steering baseline, :func:`agents.task_evaluation.compare`); write ``eval/``
+    with the steering baseline, :func:`agents.evaluation.tasks.compare`); write ``eval/``
     and the learning curve. Uses the training env (its ``env_kwargs``), reset noise as trained."""
-    from agents.evaluate_cli import evaluate_and_report
-    from agents.plots import plot_learning_curve
+    from agents.evaluation.plots import plot_learning_curve
+    from agents.evaluation.report import evaluate_and_report
 
     run_dir = Path(run_dir)
     if config["env_id"] in (duck_env.HEADING_ENV_ID, duck_env.WAYPOINT_ENV_ID):
-        from agents.task_evaluation import compare
+        from agents.evaluation.tasks import compare
 
         results = compare(config["env_id"], [str(run_dir / "best")],
                           episodes=config["eval"]["final_episodes"], out=run_dir / "eval",

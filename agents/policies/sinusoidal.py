@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.env_access import batch_and_clock, env_attribute
+from agents.policies.env_access import batch_and_clock, env_attribute
 
 
 class SinusoidalPolicy:

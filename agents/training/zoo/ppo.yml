@@ -1,7 +1,7 @@
 # rl-baselines3-zoo hyperparameters for every duck_env env: duck-train's PPO defaults
 # (the zoo's Swimmer-v5 settings). Use with the zoo's own commands:
 #   python -m rl_zoo3.train --algo ppo --env duck_env/DuckSwim-v1 --gym-packages duck_env \
-#       --conf-file agents/zoo/ppo.yml
+#       --conf-file agents/training/zoo/ppo.yml
 # Physics can be set per env with env_kwargs (a nested dict of DuckConfig fields), e.g.
 #   env_kwargs: {config: {rho: 1025.0}}
 duck_env/DuckSwim-v1: &duckswim

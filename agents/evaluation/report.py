@@ -1,11 +1,5 @@
-"""``duck-evaluate``: the paper's sinusoidal drive at t0 = 2 s and 1 s, as a table.
-
-With no arguments it prints the baseline table (one deterministic run per period). With
-``--policy`` / ``--model`` / ``--episodes`` / ``--out`` it evaluates any policies over N
-seeded episodes and writes a Markdown + JSON table and plots::
-
-    duck-evaluate --model agents/pretrained/ppo_duckswim_v1 --episodes 10 --out results/eval
-    duck-evaluate --policy baseline:period=0.5,amplitude=60 --policy model:runs/x/best
+"""The duck-evaluate report: policies compared over seeded episodes, as Markdown, JSON
+and plots, and the paper's baseline table.
 
 A policy spec is ``baseline:period=T,amplitude=S0[,phase=deg,kp=..,kd=..]`` or
 ``model:PATH`` (a policy folder or model zip, loaded by ``agents.load_policy``).
@@ -13,7 +7,6 @@ A policy spec is ``baseline:period=T,amplitude=S0[,phase=deg,kp=..,kd=..]`` or
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -22,8 +15,8 @@ import numpy as np
 from tqdm import tqdm
 
 import duck_env  # registers the envs
-from agents.evaluation import PolicyEvaluation, RunSummary, evaluate, rollout
-from agents.sinusoidal import SinusoidalPolicy
+from agents.evaluation.rollouts import PolicyEvaluation, RunSummary, evaluate, rollout
+from agents.policies.sinusoidal import SinusoidalPolicy
 
 COLUMNS = (
     ("period (s)", None),
@@ -74,7 +67,7 @@ def parse_policy_spec(spec: str, env: gym.Env, name: str | None = None) -> tuple
         label = name or (f"paper's drive t0 = {policy.period:g} s, "
                          f"S0 = {np.degrees(policy.amplitude):g}°")
         return label, policy
-    from agents.loading import load_policy
+    from agents.policies.loading import load_policy
 
     path = rest if kind == "model" else spec
     policy = load_policy(path, env)
@@ -144,12 +137,15 @@ def evaluate_and_report(
                                                                           strict=True)],
     }
     if out is not None:
-        from agents.plots import plot_comparison, plot_distance  # matplotlib: [train] extra
+        from agents.evaluation.plots import (  # matplotlib: [train] extra
+            plot_comparison,
+            plot_distance,
+        )
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "results.md").write_text(f"{header}\n\n{table}\n")
-        (out / "results.json").write_text(json.dumps(_finite(results), indent=2))
+        (out / "results.json").write_text(json.dumps(json_safe(results), indent=2))
         plot_comparison(evaluations, out / "comparison.png")
         plot_distance(evaluations, out / "distance.png")
         if not quiet:
@@ -157,12 +153,12 @@ def evaluate_and_report(
     return results
 
 
-def _finite(value):
+def json_safe(value):
     """JSON-safe copy: inf/nan become null (strict JSON has neither)."""
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, (float, np.floating)):
         return float(value) if np.isfinite(value) else None
     if isinstance(value, np.integer):
@@ -170,80 +166,18 @@ def _finite(value):
     return value
 
 
-def _env_assignments(items: list[str]) -> dict:
-    from agents.settings import build_env_kwargs, parse_assignment, set_path
-
-    kwargs: dict = {}
-    for text in items:
-        path, value = parse_assignment(text)
-        set_path(kwargs, path, value)
-    return build_env_kwargs(kwargs)
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--periods", type=float, nargs="+", default=[2.0, 1.0],
-                        help="stroke periods t0 (s) of the baseline runs; the paper uses 2 "
-                             "and 1 (ignored if --policy is given)")
-    parser.add_argument("--amplitude-deg", type=float, default=60.0, help="S0 (degrees)")
-    parser.add_argument("--seconds", type=float, default=30.0, help="episode length (s)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
-    parser.add_argument("--policy", action="append", default=[], metavar="SPEC",
-                        help="baseline:period=T,amplitude=S0[,phase=,kp=,kd=] or model:PATH; "
-                             "repeatable")
-    parser.add_argument("--model", action="append", default=[], metavar="PATH",
-                        help="a trained policy folder or zip (agents.load_policy); repeatable; "
-                             "compared with the baseline at --periods unless --policy is given. "
-                             "A folder in the safe format (policy.pt, policy.json) loads "
-                             "without unpickling; a bare SB3 .zip/.pkl is a pickle, and "
-                             "loading one runs its code: load only models you trust")
-    parser.add_argument("--episodes", type=int, default=1, help="seeded episodes per policy")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="write results.md, results.json and plots into this folder")
-    parser.add_argument("--reset-noise", type=float, default=None,
-                        help="env reset_noise_scale; default 0 for the plain baseline table, "
-                             "the env's 0.01 (the training distribution) otherwise")
-    parser.add_argument("--env-id", default=duck_env.ENV_ID,
-                        choices=[duck_env.ENV_ID, duck_env.ENV_ID_V0],
-                        help=f"registered env to evaluate on (default {duck_env.ENV_ID}; the "
-                             "committed v0 gait needs duck_env/DuckSwim-v0)")
-    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
-                        help="env kwarg, e.g. ctrl_cost_weight=0.01 or config.rho=1025")
-    args = parser.parse_args(argv)
-
-    legacy = not (args.policy or args.model or args.out or args.episodes != 1)
-    if not legacy:
-        specs = list(args.policy) or [
-            f"baseline:period={p},amplitude={args.amplitude_deg}" for p in args.periods]
-        specs += [f"model:{m}" for m in args.model]
-        results = evaluate_and_report(
-            specs, episodes=args.episodes, seed=args.seed, out=args.out,
-            env_kwargs=_env_assignments(args.env), seconds=args.seconds,
-            reset_noise_scale=args.reset_noise, env_id=args.env_id,
-        )
-        if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(_finite(results), indent=2))
-        return
-
-    noise = 0.0 if args.reset_noise is None else args.reset_noise
-    env = duck_env.make(args.env_id, episode_seconds=args.seconds,
-                   reset_noise_scale=noise, **_env_assignments(args.env))
+def baseline_rows(periods: list[float], amplitude_deg: float = 60.0, seconds: float = 30.0,
+                  seed: int = 0, reset_noise_scale: float = 0.0,
+                  env_kwargs: dict | None = None, env_id: str = duck_env.ENV_ID,
+                  quiet: bool = False) -> list[tuple[float, RunSummary]]:
+    """One deterministic run of the paper's drive per stroke period: (period, summary)
+    rows for :func:`markdown_table`."""
+    env = duck_env.make(env_id, episode_seconds=seconds,
+                        reset_noise_scale=reset_noise_scale, **(env_kwargs or {}))
     rows = []
-    for period in tqdm(args.periods, desc="baseline runs", unit="run"):
-        policy = SinusoidalPolicy(env, amplitude_deg=args.amplitude_deg, period_s=period)
-        summary, _ = rollout(env, policy, seed=args.seed)
+    for period in tqdm(periods, desc="baseline runs", unit="run", disable=quiet):
+        policy = SinusoidalPolicy(env, amplitude_deg=amplitude_deg, period_s=period)
+        summary, _ = rollout(env, policy, seed=seed)
         rows.append((period, summary))
     env.close()
-    print(f"\nSinusoidal baseline, S0 = {args.amplitude_deg:g}°, {args.seconds:g} s simulated\n")
-    print(markdown_table(rows))
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(
-            [{"period_s": p, **s.as_dict()} for p, s in rows], indent=2))
-
-
-if __name__ == "__main__":
-    main()
+    return rows

@@ -1,9 +1,10 @@
 """Render an MP4 of the vehicle paddling, headless (``MUJOCO_GL=egl``), with imageio/ffmpeg.
 
 Set ``MUJOCO_GL`` before anything imports mujoco (``scripts/record_video.py`` does).
-The frames come from a substep callback of the paper's runs (:mod:`agents.paper`), so
-the video shows exactly the simulation the figures are made of. Optional arrows show
-the hydrodynamic force on each fin pair along the hull axis (green = thrust, red = drag).
+The frames come from a substep callback (:class:`FrameGrabber`) of whatever run the
+caller passes (:func:`write_video`; the paper's drive: :mod:`agents.paper.video`), so
+the video shows exactly the simulation it is given. Optional arrows show the
+hydrodynamic force on each fin pair along the hull axis (green = thrust, red = drag).
 """
 
 from __future__ import annotations
@@ -17,8 +18,6 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw
 
-from agents.paper import PAPER_AMPLITUDE_DEG, RUNNERS
-from duck_env.config import DuckConfig
 from duck_env.diagnostics import fin_forces
 from duck_env.sim import DuckSim
 
@@ -104,35 +103,24 @@ class FrameGrabber:
             self._renderer = None
 
 
-def record_video(
+def write_video(
     path: Path,
+    run: Callable[[list[FrameGrabber]], object],
     *,
-    period: float = 1.0,
-    seconds: float = 6.0,
-    drive: str = "torque",
-    amplitude_deg: float = PAPER_AMPLITUDE_DEG,
-    config: DuckConfig | None = None,
+    label: str = "",
     width: int = 640,
     height: int = 480,
     fps: float = 25.0,
     arrows: bool = True,
-    progress: Callable[[int], None] | None = None,
 ) -> Path:
-    """Run the paper's drive (``drive`` "torque" or "prescribed") and write an MP4 (H.264).
-
-    ``progress`` is called with substep counts (e.g. a tqdm bar's ``update``).
-    Returns ``path``.
-    """
-    if drive not in RUNNERS:
-        raise ValueError(f"drive={drive!r} is not one of {tuple(RUNNERS)}")
-    label = f"phi = {amplitude_deg:g} deg sin(2 pi t / {period:g} s), {drive}"
+    """Write an MP4 (H.264) of ``run``: it is called with the list of substep callbacks
+    (one :class:`FrameGrabber`) to pass to the simulation it runs. Returns ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with imageio.get_writer(path, fps=fps, codec="libx264", quality=7,
                             macro_block_size=16) as writer:
         grabber = FrameGrabber(writer.append_data, width, height, fps, arrows, label)
         try:
-            RUNNERS[drive](period, amplitude_deg=amplitude_deg, seconds=seconds, config=config,
-                           callbacks=[grabber], progress=progress)
+            run([grabber])
         finally:
             grabber.close()
     return path

@@ -17,7 +17,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.evaluation import rollout
+from agents.evaluation.rollouts import rollout
 from duck_env.clearance import max_fin_penetration
 from duck_env.records import stop_slots, stop_torques
 from duck_env.sim import DuckSim

@@ -13,10 +13,10 @@ import numpy as np
 import yaml
 
 import duck_env
-from agents.evaluation import rollout
-from agents.loading import load_policy
-from agents.paper import run_prescribed
-from agents.sinusoidal import SinusoidalPolicy
+from agents.evaluation.rollouts import rollout
+from agents.paper.experiment import run_prescribed
+from agents.policies.loading import load_policy
+from agents.policies.sinusoidal import SinusoidalPolicy
 from duck_env import DuckConfig
 from duck_env.envs.duck_swim import CONTROL_STEP
 
@@ -51,7 +51,7 @@ def distance_at(kind: str, what: float | str, config: DuckConfig, seconds: float
     else:
         raise ValueError(f"kind={kind!r} is not one of ('torque', 'prescribed', 'model')")
     if env_id in (duck_env.HEADING_ENV_ID, duck_env.WAYPOINT_ENV_ID):
-        from agents.task_evaluation import task_rollout
+        from agents.evaluation.tasks import task_rollout
 
         run, path = task_rollout(env, policy, seed)
         env.close()

@@ -6,7 +6,7 @@ import json
 import math
 from typing import Any
 
-from agents.paper import (
+from agents.paper.experiment import (
     COINCIDENCE,
     FOLD_MARGIN,
     IMPACT_RATIO,

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.safe_policy import save_safe
+from agents.policies.safe_policy import save_safe
 
 CONFIG_FILE = "config.yaml"
 MODEL_FILE = "model.zip"

@@ -2,7 +2,7 @@
 
 PPO from scratch on DuckHeading-v1 and DuckWaypoint-v1 learns to swim but not to steer
 well in 1 M steps; starting it from a clone of the steering baseline
-(:class:`agents.steering.HeadingController`) lets it improve on a policy that already
+(:class:`agents.policies.steering.HeadingController`) lets it improve on a policy that already
 steers. :func:`clone` rolls the baseline out on the native vector env, fits the PPO
 policy's action mean to the baseline's actions and its value function to the discounted
 returns (least squares, Adam), and writes a policy folder (``duck-train`` layout, safe
@@ -28,7 +28,7 @@ def rollout_dataset(env_id: str, policy_factory, steps: int, num_envs: int, gamm
     bootstrap nothing: a small bias at their ends)."""
     from tqdm import tqdm
 
-    from agents.native_vec_env import DuckSwimSB3VecEnv
+    from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
     venv = DuckSwimSB3VecEnv(num_envs, env_id=env_id, **(env_kwargs or {}))
     venv.seed(seed)
@@ -80,9 +80,9 @@ def clone(env_id: str, out: str | Path, *, steps: int = 200_000, num_envs: int =
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.run_files import save_policy_dir
-    from agents.steering import HeadingController
-    from agents.training import algo_kwargs, resolve_config
+    from agents.policies.steering import HeadingController
+    from agents.training.config import algo_kwargs, resolve_config
+    from agents.training.run_files import save_policy_dir
 
     observations, actions, returns = rollout_dataset(
         env_id, HeadingController, steps, num_envs, gamma, seed)

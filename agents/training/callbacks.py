@@ -12,7 +12,12 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
-from agents.run_files import append_eval_log, record_session, save_policy_dir, write_manifest
+from agents.training.run_files import (
+    append_eval_log,
+    record_session,
+    save_policy_dir,
+    write_manifest,
+)
 
 
 class SavePolicyDir(BaseCallback):
@@ -70,7 +75,7 @@ class DistanceEvalCallback(EvalCallback):
 class Checkpoint(CheckpointCallback):
     """CheckpointCallback whose checkpoint (model, VecNormalize, replay buffer) is written
     under temporary names, renamed into place, and sealed by a manifest written last
-    (:func:`agents.run_files.write_manifest`), so a kill at any moment leaves either a
+    (:func:`agents.training.run_files.write_manifest`), so a kill at any moment leaves either a
     whole checkpoint or one ``--resume`` skips; keeps only the newest replay buffer
     (SAC's is hundreds of MB)."""
 

@@ -1,7 +1,7 @@
 """``duck-train``: train a DuckSwim gait (v1 by default) with PPO (default) or SAC, then
 compare it with the paper's drive (t0 = 1 s).
 
-Defaults (see ``agents/training.py``) follow rl-baselines3-zoo's PPO Swimmer settings
+Defaults (see ``agents/training/config.py``) follow rl-baselines3-zoo's PPO Swimmer settings
 (VecNormalize, 4 envs × 1024 steps, gamma 0.9999) for 1 M steps. Precedence: algorithm
 defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
 
@@ -15,7 +15,7 @@ defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Example
     duck-train --env-id duck_env/DuckSwim-v0           # the original v0 vehicle
     duck-train --resume runs/ppo_duckswim_v1_seed0_...  # continue a killed run
     duck-train --print-config > my.yaml; duck-train --config my.yaml
-    duck-train --engine rllib --address HEAD:6379     # PPO on a Ray cluster (agents.rllib_training)
+    duck-train --engine rllib --address HEAD:6379     # PPO on a Ray cluster (agents.training.rllib)
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import argparse
 import shlex
 import sys
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -75,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def resolved_config(args: argparse.Namespace) -> dict:
-    from agents.training import resolve_config
+    from agents.training.config import resolve_config
 
     overrides: dict = {}
     for key in ("env_id", "total_timesteps", "seed", "n_envs", "vec_env", "checkpoint_freq"):
@@ -94,13 +95,11 @@ def resolved_config(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     """Console entry point (``duck-train``; ``--engine rllib`` hands the rest of the
-    arguments to :mod:`agents.rllib_training`)."""
+    arguments to :func:`run_rllib`, which trains with :mod:`agents.training.rllib`)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     engine, rest = split_engine(argv)
     if engine == "rllib":
-        from agents.rllib_training import main as rllib_main
-
-        rllib_main(rest)
+        run_rllib(rest)
     else:
         run(rest)
 
@@ -117,7 +116,8 @@ def split_engine(argv: list[str]) -> tuple[str, list[str]]:
 def run(argv: list[str] | None = None) -> dict:
     """Parse ``argv``, train (or resume), optionally export; returns the run summary."""
     args = build_parser().parse_args(argv)
-    from agents.training import default_run_dir, export_policy, train
+    from agents.training.config import default_run_dir
+    from agents.training.sb3 import export_policy, train
 
     command = "duck-train " + " ".join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
@@ -142,6 +142,47 @@ def run(argv: list[str] | None = None) -> dict:
         export_policy(Path(run_dir), args.export)
         print(f"exported to {args.export}")
     return summary
+
+
+def run_rllib(argv: list[str] | None = None) -> None:
+    """``duck-train --engine rllib``: parse ``argv`` and train on Ray RLlib
+    (:func:`agents.training.rllib.train_rllib`)."""
+    import duck_env
+    from agents.training import rllib
+    from agents.training.settings import parse_assignment, set_path
+
+    parser = argparse.ArgumentParser(
+        prog="duck-train --engine rllib", description=rllib.__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env-id", default=duck_env.ENV_ID)
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster (HOST:PORT or 'auto'); default: a local Ray")
+    parser.add_argument("--iterations", type=int, default=10)
+    parser.add_argument("--num-env-runners", type=int, default=2)
+    parser.add_argument("--envs-per-runner", type=int, default=4)
+    parser.add_argument("--cpus-per-runner", type=float, default=1.0,
+                        help="Ray CPUs per runner; also its kernel's threads (floor, >= 1)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE",
+                        help="PPOConfig.training() argument, e.g. lr=1e-4")
+    parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
+                        help="env kwarg (dotted for config fields: config.rho=1025)")
+    parser.add_argument("--run-dir", default="runs/rllib")
+    args = parser.parse_args(argv)
+    hyperparams: dict[str, Any] = {}
+    for text in args.hp:
+        path, value = parse_assignment(text)
+        hyperparams[".".join(path)] = value  # parse_assignment reads 3e-4 as a number
+    env_kwargs: dict[str, Any] = {}
+    for text in args.env:
+        path, value = parse_assignment(text)
+        set_path(env_kwargs, path, value)
+    rllib.train_rllib(args.env_id, address=args.address, iterations=args.iterations,
+                      num_env_runners=args.num_env_runners,
+                      envs_per_runner=args.envs_per_runner,
+                      cpus_per_runner=args.cpus_per_runner, env_kwargs=env_kwargs,
+                      seed=args.seed, hyperparams=hyperparams, run_dir=args.run_dir)
+
 
 
 if __name__ == "__main__":

@@ -1,0 +1,2 @@
+"""Evaluation: rollouts and their summaries, task metrics, limits, plots and the
+duck-evaluate report (tables, JSON, plots)."""

@@ -1,0 +1,221 @@
+"""The config of a duck-train run: defaults, files, overrides, validation.
+
+The run is described by one nested config (a dict, written to ``<run>/config.yaml``):
+
+* ``algo``, ``total_timesteps``, ``seed``, ``n_envs``, ``vec_env`` (``native``,
+  ``dummy`` or ``subproc``), ``torch_threads`` (per process), ``clock_period``
+  (``null``, or a period in s for
+  :class:`agents.policies.wrappers.ClockObservation`);
+* ``normalize``: :class:`~stable_baselines3.common.vec_env.VecNormalize` arguments
+  (its ``gamma`` is the algorithm's);
+* ``hyperparams``: keyword arguments of ``PPO`` / ``SAC`` (``policy_kwargs`` may name
+  ``activation_fn`` as ``tanh``/``relu``/...; ``learning_rate`` may be ``lin_6e-4``,
+  a linear decay as in rl-baselines3-zoo);
+* ``env_kwargs``: ``gymnasium.make`` keyword arguments of the env; ``config`` may be a
+  nested dict of :class:`duck_env.DuckConfig` fields (``{mechanism: {torque_limit: 2.0}}``);
+* ``eval``: ``freq`` (env steps), ``episodes``, ``final_episodes``; ``checkpoint_freq``
+  (env steps).
+
+Defaults start from rl-baselines3-zoo's PPO Swimmer settings (a MuJoCo swimmer with a
+similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.98,
+learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
+
+Its resolution (:func:`resolve_config`): the algorithm's defaults < the env's
+(:data:`ENV_DEFAULTS`) < a YAML file < overrides < ``a.b=v`` assignments.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+import duck_env
+from agents.training.run_files import MODEL_FILE
+from agents.training.settings import (
+    as_number,
+    build_env_kwargs,
+    numbers_in,
+    parse_assignment,
+    set_path,
+)
+
+COMMON_DEFAULTS: dict[str, Any] = {
+    "env_id": duck_env.ENV_ID,
+    "total_timesteps": 1_000_000,
+    "seed": 0,
+    "n_envs": 4,
+    "vec_env": "native",
+    "torch_threads": 1,
+    "device": "cpu",
+    "clock_period": None,
+    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "clip_reward": 10.0},
+    "env_kwargs": {},
+    "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10},
+    "checkpoint_freq": 50_000,
+    # warm start: a policy folder (model.zip + vecnormalize.pkl) whose weights and
+    # observation statistics the run starts from (rl-zoo's --trained-agent); null: fresh
+    "init_from": None,
+}
+
+ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
+    # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer: normalize, n_envs 4, n_steps 1024,
+    # batch_size 256, gamma 0.9999, gae_lambda 0.98, learning_rate 6e-4 (1 M steps).
+    "ppo": {
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "n_steps": 1024,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "gae_lambda": 0.98,
+            "learning_rate": 6e-4,
+            "n_epochs": 10,
+            "ent_coef": 0.0,
+            "clip_range": 0.2,
+        },
+    },
+    # SB3/zoo SAC MuJoCo settings (zoo's Swimmer SAC also uses gamma 0.9999). One gradient
+    # step per env step makes SAC ~10x slower per step than PPO on CPU.
+    "sac": {
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "learning_rate": 3e-4,
+            "buffer_size": 300_000,
+            "learning_starts": 10_000,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "tau": 0.005,
+            "train_freq": 1,
+            "gradient_steps": 1,
+        },
+        "checkpoint_freq": 25_000,
+    },
+}
+
+
+def _merge(base: dict, override: dict) -> dict:
+    """Recursive dict merge (override wins); returns a new dict."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def default_config(algo: str = "ppo") -> dict[str, Any]:
+    """The full default config of ``algo`` (``ppo`` or ``sac``)."""
+    algo = algo.lower()
+    if algo not in ALGO_DEFAULTS:
+        raise ValueError(f"algo={algo!r} is not one of {sorted(ALGO_DEFAULTS)}")
+    return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
+
+
+# Per-env defaults over the algorithm's. The tasks' rewards are dense and their episodes
+# long (a heading error costs every step), so a 2-s horizon (gamma 0.99) learns in 1 M
+# steps where the forward task's 0.9999 did not (docs/tasks.md).
+ENV_DEFAULTS: dict[str, dict[str, Any]] = {
+    duck_env.HEADING_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
+    duck_env.WAYPOINT_ENV_ID: {"hyperparams": {"gamma": 0.99, "gae_lambda": 0.95}},
+}
+
+
+def resolve_config(
+    algo: str | None = None,
+    yaml_path: str | os.PathLike | None = None,
+    overrides: dict[str, Any] | None = None,
+    assignments: list[str] | None = None,
+) -> dict[str, Any]:
+    """Defaults of the algorithm < the env's (:data:`ENV_DEFAULTS`) < YAML file <
+    ``overrides`` (nested dict) < ``a.b=v``."""
+    file_cfg: dict[str, Any] = {}
+    if yaml_path is not None:
+        file_cfg = yaml.safe_load(Path(yaml_path).read_text()) or {}
+        if not isinstance(file_cfg, dict):
+            raise ValueError(f"{yaml_path}: expected a mapping at the top level")
+        file_cfg = numbers_in(file_cfg)  # 1e-3 is a string to YAML 1.1
+    chosen = algo or file_cfg.get("algo") or "ppo"
+    config = default_config(chosen)
+    # the env's own defaults (as the zoo keeps hyperparameters per env), below the file's
+    env_id = (overrides or {}).get("env_id") or file_cfg.get("env_id") or config["env_id"]
+    config = _merge(config, ENV_DEFAULTS.get(env_id, {}))
+    config = _merge(config, file_cfg)
+    config["algo"] = chosen.lower()
+    config = _merge(config, overrides or {})
+    for text in assignments or []:
+        path, value = parse_assignment(text)
+        set_path(config, path, value)
+    validate_config(config)
+    return config
+
+
+def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
+    """``ValueError`` naming the first invalid setting; ``starting``: the run starts now
+    (its ``init_from`` folder must then exist; a resumed run no longer needs it)."""
+    if config["algo"] not in ALGO_DEFAULTS:
+        raise ValueError(f"algo={config['algo']!r} is not one of {sorted(ALGO_DEFAULTS)}")
+    for key in ("total_timesteps", "n_envs", "checkpoint_freq"):
+        if not (isinstance(config[key], int) and config[key] >= 1):
+            raise ValueError(f"{key} must be an integer >= 1, got {config[key]!r}")
+    if config["vec_env"] not in ("subproc", "dummy", "native"):
+        raise ValueError(
+            f"vec_env must be 'subproc', 'dummy' or 'native', got {config['vec_env']!r}"
+        )
+    period = config.get("clock_period")
+    if period is not None and not (isinstance(period, (int, float)) and period > 0):
+        raise ValueError(f"clock_period must be null or > 0, got {period!r}")
+    if config["env_id"] not in duck_env.ENV_IDS:
+        raise ValueError(f"env_id must be one of {list(duck_env.ENV_IDS)}, "
+                         f"got {config['env_id']!r}")
+    build_env_kwargs(config["env_kwargs"])  # raises on unknown DuckConfig fields
+    init_from = config.get("init_from")
+    if starting and init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
+        raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
+                         f"{init_from!r}")
+
+
+def learning_rate_schedule(value: Any) -> Any:
+    """A learning rate (number) or ``lin_<initial>`` (linear decay to 0) as SB3 takes it."""
+    value = as_number(value)  # a YAML file's 3e-4 arrives as a string
+    if isinstance(value, str):
+        match = re.fullmatch(r"lin_([0-9.eE+-]+)", value)
+        if not match:
+            raise ValueError(f"learning-rate schedule {value!r}: use a number or lin_<initial>")
+        initial = float(match.group(1))
+        return lambda progress_remaining: progress_remaining * initial
+    return value
+
+
+def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """``PPO``/``SAC`` keyword arguments from ``config["hyperparams"]``."""
+    import torch
+
+    kwargs = copy.deepcopy(config["hyperparams"])
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            kwargs[key] = learning_rate_schedule(kwargs[key])
+    policy_kwargs = kwargs.get("policy_kwargs")
+    if isinstance(policy_kwargs, str):
+        policy_kwargs = yaml.safe_load(policy_kwargs)
+    if isinstance(policy_kwargs, dict) and isinstance(policy_kwargs.get("activation_fn"), str):
+        name = policy_kwargs["activation_fn"]
+        activations = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU,
+                       "leaky_relu": torch.nn.LeakyReLU, "silu": torch.nn.SiLU}
+        if name.lower() not in activations:
+            raise ValueError(f"activation_fn={name!r} is not one of {sorted(activations)}")
+        policy_kwargs = {**policy_kwargs, "activation_fn": activations[name.lower()]}
+    if policy_kwargs is not None:
+        kwargs["policy_kwargs"] = policy_kwargs
+    return kwargs
+
+
+def default_run_dir(config: dict[str, Any], root: str | os.PathLike = "runs") -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    name = config["env_id"].split("/")[-1].lower().replace("-", "_")  # duckswim_v1, ...
+    return Path(root) / f"{config['algo']}_{name}_seed{config['seed']}_{stamp}"

@@ -1,0 +1,66 @@
+"""The VecEnvs of a duck-train run (``config["vec_env"]``).
+
+The 4 envs run in the batched native vector env (``vec_env: native``) by default: the
+same MDP as a ``DummyVecEnv`` of single envs bit for bit (a full 1 M-step run gave
+identical policy weights either way, on the NumPy backend). ``vec_env: dummy`` steps
+single envs in this process.
+``vec_env: subproc`` (``--vec-env subproc``) uses worker processes, with
+``torch_threads`` (1) torch threads and one BLAS thread in each, for machines with more
+cores or slower env steps.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import partial
+from typing import Any
+
+import duck_env
+from agents.training.settings import build_env_kwargs
+
+
+def _make_env(env_id: str, env_kwargs: dict[str, Any], clock_period: float | None,
+              torch_threads: int):
+    """One monitored env (called in the worker process of a SubprocVecEnv)."""
+    import torch
+    from stable_baselines3.common.monitor import Monitor
+
+    from agents.policies.wrappers import ClockObservation
+
+    torch.set_num_threads(torch_threads)
+    env = duck_env.make(env_id, **build_env_kwargs(env_kwargs))
+    if clock_period is not None:
+        env = ClockObservation(env, clock_period)
+    return Monitor(env)
+
+
+def vec_env_kind(config: dict[str, Any]) -> str:
+    """The VecEnv kind a run uses: ``config["vec_env"]``, except that the clock wrapper
+    (a per-env Gymnasium wrapper) needs single envs, so ``native`` becomes ``dummy``."""
+    if config["vec_env"] == "native" and config.get("clock_period") is not None:
+        return "dummy"
+    return config["vec_env"]
+
+
+def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None):
+    """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    n_envs = config["n_envs"] if n_envs is None else n_envs
+    kind = vec_env_kind(config) if kind is None else kind
+    thunk = partial(_make_env, config["env_id"], config["env_kwargs"],
+                    config.get("clock_period"), config["torch_threads"])
+    if kind == "native":
+        # All vehicles in one DuckSwimVectorEnv: one vectorized hydrodynamics pass.
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from agents.training.native_vec_env import DuckSwimSB3VecEnv
+
+        return VecMonitor(DuckSwimSB3VecEnv(n_envs, env_id=config["env_id"],
+                                            **build_env_kwargs(config["env_kwargs"])))
+    if kind == "subproc" and n_envs > 1:
+        # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+        return SubprocVecEnv([thunk] * n_envs)
+    return DummyVecEnv([thunk] * n_envs)
