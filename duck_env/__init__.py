@@ -17,9 +17,9 @@ if (sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ
 
 from gymnasium.envs.registration import register, registry  # noqa: E402
 
-from duck_env.config import DuckConfig, HullConfig, MechanismConfig, StopConfig  # noqa: E402
-from duck_env.sim import DuckSim, SimulationDiverged  # noqa: E402
+from duck_env.simulation.sim import DuckSim, SimulationDiverged  # noqa: E402
 from duck_env.tasks import HoldHeading, ReachWaypoint  # noqa: E402
+from duck_env.vehicle.config import DuckConfig, HullConfig, MechanismConfig, StopConfig  # noqa: E402
 
 __version__ = "0.1.0"
 

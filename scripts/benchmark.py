@@ -32,7 +32,7 @@ import numpy as np
 
 import duck_env  # registers the envs
 from duck_env import DuckSim
-from duck_env.cpus import available_cpus
+from duck_env.simulation.cpus import available_cpus
 
 
 def _rate(fn, n: int) -> float:

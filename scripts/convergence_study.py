@@ -1,7 +1,7 @@
 """Time-step convergence of DuckSwim-v1: 30-s distance vs physics time step.
 
 Runs the paper's drive both ways (``torque``: the env with the SinusoidalPolicy;
-``prescribed``: the rig of :mod:`duck_env.rigs`) at each period, and any trained gaits
+``prescribed``: the rig of :mod:`duck_env.simulation.rigs`) at each period, and any trained gaits
 (``--model``), at each physics step. The control step stays 20 ms (frame_skip scales with
 1/timestep), so only the physics integration changes. Prints a Markdown table with the
 change from the previous (twice as long) step; ``tests/test_convergence.py`` checks the

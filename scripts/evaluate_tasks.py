@@ -8,7 +8,7 @@ Runs ``--episodes`` seeded episodes (seeds 0, 1, ...) of the baseline
 table (success, time to goal, holding error or distance left, path length, electrical
 cost of transport) and writes ``results.json``, ``results.md`` and ``paths.png`` (the
 hull's path in the first episodes) to ``--out`` (:func:`agents.evaluation.tasks.compare`).
-``--randomize`` evaluates in randomized water (``duck_env.randomization``).
+``--randomize`` evaluates in randomized water (``duck_env.vehicle.randomization``).
 """
 
 from __future__ import annotations

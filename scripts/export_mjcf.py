@@ -4,11 +4,11 @@
     python scripts/export_mjcf.py --v0 --out duck_v0.xml
 
 What the file cannot carry: **the water.** Drag, circulation (lift), added mass and
-buoyancy are computed by duck_env each substep (``duck_env.hydro``, the compiled kernel)
+buoyancy are computed by duck_env each substep (``duck_env.physics.hydro``, the compiled kernel)
 and applied as generalized forces and as added inertia; MJCF has no element for them, so
 in any other simulator the exported vehicle falls under gravity, its fins do not open or
 fold, and nothing swims. The export also leaves out the servo drive's soft travel limit
-(``duck_env.servo``) and the constraint weights duck_env recalibrates with the added
+(``duck_env.physics.servo``) and the constraint weights duck_env recalibrates with the added
 mass. It carries the geometry, masses, joints, stops, gear coupling and the servos'
 torque-speed actuators.
 """
@@ -19,7 +19,7 @@ import argparse
 from pathlib import Path
 
 from duck_env import DuckConfig
-from duck_env.model import build_spec
+from duck_env.vehicle.model import build_spec
 
 NOTE = ("Exported by duck_env (scripts/export_mjcf.py). It has no water: drag, lift, added "
         "mass and buoyancy are duck_env's, applied each substep, and this model alone sinks "

@@ -18,7 +18,7 @@ from tqdm import tqdm  # noqa: E402
 
 from agents.paper.experiment import DRIVES, PAPER_AMPLITUDE_DEG  # noqa: E402
 from agents.paper.video import record_video  # noqa: E402
-from duck_env.config import DuckConfig  # noqa: E402
+from duck_env.vehicle.config import DuckConfig  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -19,7 +19,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from agents import SinusoidalPolicy  # noqa: E402
-from duck_env import DuckConfig, DuckSim, HullConfig, MechanismConfig, hydro  # noqa: E402
+from duck_env import DuckConfig, DuckSim, HullConfig, MechanismConfig  # noqa: E402
+from duck_env.physics import hydro  # noqa: E402
 
 ENV_ID = "duck_env:duck_env/DuckSwim-v1"
 ENV_ID_V0 = "duck_env:duck_env/DuckSwim-v0"

@@ -1,4 +1,5 @@
-"""Fin-hull clearance (duck_env.clearance) against geometric laws and MuJoCo's own distance."""
+"""Fin-hull clearance (duck_env.vehicle.clearance) against geometric laws and MuJoCo's own
+distance."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import numpy as np
 import pytest
 
 from duck_env import DuckConfig, DuckSim
-from duck_env import clearance as cl
-from duck_env.model import ModelIndex, build_model
+from duck_env.vehicle import clearance as cl
+from duck_env.vehicle.model import ModelIndex, build_model
 
 CFG = DuckConfig()
 HULL = CFG.hull

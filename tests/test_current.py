@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from duck_env import DuckConfig, DuckSim, hydro
-from duck_env.batch import BatchDuckSim
-from duck_env.parameters import SimParameters, default_rows
+from duck_env import DuckConfig, DuckSim
+from duck_env.physics import hydro
+from duck_env.simulation.batch import BatchDuckSim
+from duck_env.vehicle.parameters import SimParameters, default_rows
 
 BACKENDS = ("c", "numpy")
 U = 0.1  # m/s along world x, about half the paper's drive's speed

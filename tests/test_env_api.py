@@ -16,7 +16,7 @@ import pytest
 from conftest import ENV_ID
 
 from duck_env import DuckConfig
-from duck_env.servo import electrical_power
+from duck_env.physics.servo import electrical_power
 
 PER_MECHANISM = ("shaft_angle", "shaft_speed", "shaft_torque", "fin_angle", "fin_thrust",
                  "stop_torque", "stop_torque_bar", "stop_torque_buffer", "shaft_stop_torque",
@@ -384,7 +384,7 @@ def test_energy_term_is_the_servos_electrical_power():
 
 
 def test_electrical_power_of_a_dc_motor():
-    """DC motor law (duck_env.servo): the supply power u·ω0·τ is the mechanical power τω
+    """DC motor law (duck_env.physics.servo): the supply power u·ω0·τ is the mechanical power τω
     plus the copper loss I²R = τ_s·ω0·(τ/τ_s)² ≥ 0; a servo stalled on its end stop at
     full command draws τ_s·ω0 while doing no work."""
     mech = DuckConfig().mechanism

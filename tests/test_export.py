@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from duck_env import DuckConfig
-from duck_env.model import build_model
+from duck_env.vehicle.model import build_model
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "export_mjcf.py"
 

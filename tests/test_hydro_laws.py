@@ -16,7 +16,8 @@ from conftest import (
     open_pair_factor,
 )
 
-from duck_env import DuckConfig, DuckSim, hydro
+from duck_env import DuckConfig, DuckSim
+from duck_env.physics import hydro
 
 # --- added mass -----------------------------------------------------------------------
 

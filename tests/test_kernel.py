@@ -1,8 +1,8 @@
 """The compiled substep kernel against the NumPy reference, and its build and threading.
 
-Both steppers of :mod:`duck_env.stepping` run mj_step1 -> water loads -> mj_factorM ->
+Both steppers of :mod:`duck_env.simulation.stepping` run mj_step1 -> water loads -> mj_factorM ->
 mj_step2 and must agree to rounding; each must be deterministic whatever the batch size
-and thread count; the kernel must build, cache and fall back as :mod:`duck_env.kernel`
+and thread count; the kernel must build, cache and fall back as :mod:`duck_env.physics.kernel`
 documents, and survive a fork of a process whose worker pool is running.
 """
 
@@ -24,14 +24,17 @@ import numpy as np
 import pytest
 from conftest import ENV_ID
 
-from duck_env import DuckConfig, DuckSim, SimulationDiverged, kernel, parameters
-from duck_env.batch import BatchDuckSim
+from duck_env import DuckConfig, DuckSim, SimulationDiverged
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
-from duck_env.parameters import SimParameters
-from duck_env.records import StepOutputs
+from duck_env.physics import abi, kernel
+from duck_env.physics.records import StepOutputs
+from duck_env.simulation.batch import BatchDuckSim
+from duck_env.vehicle import parameters
+from duck_env.vehicle.parameters import SimParameters
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32",
-                                reason="duck_env.kernel does not build the kernel on Windows")
+                                reason="duck_env.physics.kernel does not build the kernel "
+                                       "on Windows")
 
 BACKENDS = ("numpy", "c")
 LOAD_RTOL = 1e-12  # one substep: NumPy and C differ only in summation order
@@ -87,7 +90,7 @@ def threads_used(stepper) -> int:
     ids = stepper._all
     return stepper._lib.duck_advance(
         ctypes.byref(stepper._tables), stepper._model, stepper._datas,
-        kernel.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), 0, stepper.num_threads,
+        abi.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), 0, stepper.num_threads,
         1, None, ctypes.byref(stepper._outputs))
 
 
@@ -779,31 +782,31 @@ def test_a_fresh_build_follows_the_trust_rule_of_a_cached_load(monkeypatch, tmp_
 
 
 def test_ctypes_mirrors_match_the_c_structs_field_by_field(monkeypatch):
-    """Layout contract: kernel.py's ctypes mirrors have the C structs' fields in the same
+    """Layout contract: abi.py's ctypes mirrors have the C structs' fields in the same
     order at the same offsets; a mirror with two fields swapped (same size, so a size
     check passes) is refused by name and offset."""
     lib = kernel.load_library()
-    kernel._check_layout(lib)
-    fields = list(kernel.KernelTables._fields_)
+    abi.check_layout(lib)
+    fields = list(abi.KernelTables._fields_)
     i = next(k for k, (name, _) in enumerate(fields) if name == "travel_gain")
     fields[i - 1], fields[i] = fields[i], fields[i - 1]  # two doubles: the size is unchanged
     swapped = type("KernelTables", (ctypes.Structure,), {"_fields_": fields})
-    assert ctypes.sizeof(swapped) == ctypes.sizeof(kernel.KernelTables)
-    monkeypatch.setattr(kernel, "KernelTables", swapped)
+    assert ctypes.sizeof(swapped) == ctypes.sizeof(abi.KernelTables)
+    monkeypatch.setattr(abi, "KernelTables", swapped)
     with pytest.raises(kernel.KernelUnavailable, match="does not match its C struct"):
-        kernel._check_layout(lib)
+        abi.check_layout(lib)
 
 
 def test_kernel_parameter_columns_match_the_python_channel(monkeypatch):
     """Layout contract of the parameter channel: the kernel's columns are
-    duck_env.parameters.NAMES in order; a reordered Python list is refused."""
+    duck_env.vehicle.parameters.NAMES in order; a reordered Python list is refused."""
     lib = kernel.load_library()
-    kernel._check_parameters(lib)
+    abi.check_parameters(lib)
     names = list(parameters.NAMES)
     names[3], names[4] = names[4], names[3]
     monkeypatch.setattr(parameters, "NAMES", tuple(names))
     with pytest.raises(kernel.KernelUnavailable, match="parameter columns"):
-        kernel._check_parameters(lib)
+        abi.check_parameters(lib)
 
 
 def _mjcb_time() -> ctypes.c_void_p:

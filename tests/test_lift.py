@@ -15,7 +15,8 @@ from conftest import ENV_ID_V0
 
 from agents import SinusoidalPolicy
 from agents.evaluation.rollouts import rollout
-from duck_env import DuckConfig, DuckSim, hydro
+from duck_env import DuckConfig, DuckSim
+from duck_env.physics import hydro
 
 SLOPE = 3.5  # 2π / (1 + 2/A) for the default 10 × 4 cm fin
 V0 = DuckConfig.v0()

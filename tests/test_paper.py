@@ -23,7 +23,7 @@ from agents.paper.experiment import (
 )
 from agents.paper.report import json_report, markdown_report
 from duck_env import DuckConfig, DuckSim
-from duck_env.rigs import PrescribedShaftDrive, sampled, sinusoid
+from duck_env.simulation.rigs import PrescribedShaftDrive, sampled, sinusoid
 
 # The two ways differ only in how the shaft moves: the rig follows φ(t) exactly, the PD
 # servo of the torque interface overshoots it (63° instead of 60° at t0 = 1 s) and

@@ -1,6 +1,6 @@
 """The v1 fin model: each fin a flat plate hinged at its leading edge (``fin_model="plate"``).
 
-Laws checked on :mod:`duck_env.hydro` directly (one fin translating at speed U and
+Laws checked on :mod:`duck_env.physics.hydro` directly (one fin translating at speed U and
 incidence α in its own frame: x along the chord from the hinge, y the plate normal):
 thin-airfoil normal force below stall and a broadside plate's force above it, the centre
 of pressure between the quarter chord and mid-chord behind the leading edge, a plate that
@@ -16,7 +16,8 @@ import math
 import numpy as np
 import pytest
 
-from duck_env import DuckConfig, DuckSim, hydro
+from duck_env import DuckConfig, DuckSim
+from duck_env.physics import hydro
 
 SPEED = 0.7  # m/s
 

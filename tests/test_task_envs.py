@@ -12,9 +12,9 @@ import duck_env
 from agents.evaluation.tasks import task_rollout
 from agents.policies.steering import HeadingController
 from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
-from duck_env.randomization import Randomization
 from duck_env.tasks import HoldHeading, ReachWaypoint
 from duck_env.tasks.base import hull_heading, wrap_angle
+from duck_env.vehicle.randomization import Randomization
 
 HEADING, WAYPOINT = duck_env.HEADING_ENV_ID, duck_env.WAYPOINT_ENV_ID
 

@@ -24,7 +24,7 @@ from conftest import ENV_ID
 from agents.evaluation.limits import LimitRecorder, Limits, run_limits
 from agents.paper.experiment import run_metrics, run_prescribed, run_torque
 from duck_env import DuckConfig, DuckSim
-from duck_env.servo import TravelLimit, travel_limited_command
+from duck_env.physics.servo import TravelLimit, travel_limited_command
 
 TOLERANCE_DEG = 3.0  # how far past a stop the issue allows, at any substep
 

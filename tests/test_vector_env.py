@@ -146,7 +146,7 @@ def test_cgroup_quotas_cap_the_default_thread_count(tmp_path):
     """Resource contract: the cgroup v2 CPU quotas on the path from the process's cgroup
     to the root are all read ("max" is no limit), so a container's 1.5-CPU quota caps
     the default thread count, not the host's core count."""
-    from duck_env.cpus import _cgroup_cpu_quotas
+    from duck_env.simulation.cpus import _cgroup_cpu_quotas
 
     root = tmp_path / "cgroup"
     leaf = root / "kubepods" / "pod1"

@@ -18,9 +18,9 @@ import gymnasium as gym
 import numpy as np
 
 from agents.evaluation.rollouts import rollout
-from duck_env.clearance import max_fin_penetration
-from duck_env.records import stop_slots, stop_torques
-from duck_env.sim import DuckSim
+from duck_env.physics.records import stop_slots, stop_torques
+from duck_env.simulation.sim import DuckSim
+from duck_env.vehicle.clearance import max_fin_penetration
 
 HARSH_DRIVES = ("bang_bang", "bang_bang_antiphase", "random")
 SWITCH_PERIOD = 0.1  # s: the bang-bang drives flip sign this often

@@ -1,11 +1,11 @@
 """The paper's experiment: φ = S0 sin(2πt/t0) for 30 s at t0 = 2 s and 1 s, two ways.
 
 * ``"prescribed"``: the shafts follow φ(t) exactly, as ADAMS's motion driver does
-  (:class:`duck_env.rigs.PrescribedShaftDrive` on a bare :class:`DuckSim`);
+  (:class:`duck_env.simulation.rigs.PrescribedShaftDrive` on a bare :class:`DuckSim`);
 * ``"torque"``: through ``DuckSwim-v1``'s torque interface with the
   :class:`SinusoidalPolicy` PD law (the RL benchmark's baseline).
 
-Both are recorded at every physics substep (:mod:`duck_env.recording`).
+Both are recorded at every physics substep (:mod:`duck_env.simulation.recording`).
 :func:`run_metrics` reduces a run to the paper's quantities and :func:`check_claims`
 tests the paper's conclusions on them.
 """
@@ -22,10 +22,10 @@ from numpy.lib.stride_tricks import sliding_window_view
 import duck_env
 from agents.evaluation.rollouts import cost_of_transport, positive_work
 from agents.policies.sinusoidal import SinusoidalPolicy
-from duck_env.config import DuckConfig
-from duck_env.recording import SubstepRecorder, Trace
-from duck_env.rigs import PrescribedShaftDrive, Trajectory, sinusoid
-from duck_env.sim import DuckSim
+from duck_env.simulation.recording import SubstepRecorder, Trace
+from duck_env.simulation.rigs import PrescribedShaftDrive, Trajectory, sinusoid
+from duck_env.simulation.sim import DuckSim
+from duck_env.vehicle.config import DuckConfig
 
 PAPER_PERIODS = (2.0, 1.0)  # t0 (s): Figures 5-6 and 7-8
 PAPER_AMPLITUDE_DEG = 60.0  # S0

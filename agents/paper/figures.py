@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from agents.paper.experiment import PaperExperiment, PaperRun  # noqa: E402
-from duck_env.config import DuckConfig  # noqa: E402
+from duck_env.vehicle.config import DuckConfig  # noqa: E402
 
 PERIOD_COLOURS = {2.0: "tab:blue", 1.0: "tab:red"}
 DRIVE_STYLES = {"prescribed": "-", "torque": "--"}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from agents.paper.experiment import PAPER_AMPLITUDE_DEG, RUNNERS
 from agents.rendering.video import write_video
-from duck_env.config import DuckConfig
+from duck_env.vehicle.config import DuckConfig
 
 
 def record_video(

@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw
 
-from duck_env.diagnostics import fin_forces
-from duck_env.sim import DuckSim
+from duck_env.simulation.readers import fin_forces
+from duck_env.simulation.sim import DuckSim
 
 ARROW_SCALE = 0.06  # m of arrow per N of fin force
 ARROW_WIDTH = 0.006  # m

@@ -3,7 +3,7 @@
 Each RLlib env runner (a Ray actor, on any node of the cluster) steps one native vector
 env of ``--envs-per-runner`` vehicles (``gymnasium.make_vec`` with
 ``vectorization_mode="vector_entry_point"``); its compiled kernel runs as many threads as
-the CPUs Ray gave the runner (``--cpus-per-runner``, default 1; :func:`duck_env.cpus.
+the CPUs Ray gave the runner (``--cpus-per-runner``, default 1; :func:`duck_env.simulation.cpus.
 ray_actor_cpus`), so runners sharing a node do not oversubscribe it. The learner runs in
 the driver. ``--address`` names a running cluster (``ray start --head`` on one node,
 ``ray start --address=HEAD:PORT`` on the others; see ``docs/training.md``); without it

@@ -14,14 +14,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces, utils
 
-from duck_env.config import DuckConfig
 from duck_env.envs.guard import CallGuard
+from duck_env.envs.observation import observation_space, observation_structure
 from duck_env.envs.readout import Readout, mean_electrical_power
-from duck_env.model import ModelIndex
-from duck_env.observation import observation_space, observation_structure
-from duck_env.randomization import Randomization, episode_water, water_info
-from duck_env.sim import DuckSim
+from duck_env.simulation.sim import DuckSim
 from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.model import ModelIndex
+from duck_env.vehicle.randomization import Randomization, episode_water, water_info
 
 DEFAULT_CAMERA_CONFIG = {
     "trackbodyid": 1,
@@ -135,7 +135,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     stroke (foot moving aft) up to a limit bar and folds them on the recovery stroke
     down to a buffer block. The agent applies the two shaft torques. Water acts through
     Morison drag and implicit added mass on the hull, shafts and fins, and buoyancy at
-    a centre of buoyancy above the centre of mass (see ``duck_env.hydro``).
+    a centre of buoyancy above the centre of mass (see ``duck_env.physics.hydro``).
 
     ## Action Space
     ``Box(-1, 1, (2,), float32)``: shaft torque of each servo as a fraction of
@@ -206,7 +206,7 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
     reset_noise_scale=0.01, exclude_current_positions_from_observation=True,
     render_mode=None, width=480, height=480, camera_name=None, backend=None)``.
     ``backend`` picks what steps the physics: ``"c"`` (the compiled kernel of
-    ``duck_env.kernel``, built on first use), ``"numpy"`` (the pure-Python reference) or
+    ``duck_env.physics.kernel``, built on first use), ``"numpy"`` (the pure-Python reference) or
     ``"auto"`` (C if it builds, else NumPy with a warning); default: the
     ``DUCK_ENV_BACKEND`` environment variable, else ``auto``. The two agree to rounding.
 
@@ -452,13 +452,13 @@ class DuckSwimV1Env(DuckSwimEnv):
       applied command can differ from the action: ``info["servo_command"]``); fins modelled
       as hinged plates (circulation at the quarter chord, stall, the pair's shared added
       mass), which trail and fold on the recovery stroke; stiff stops on the fins and the
-      shafts; a 1.25-ms physics step (``duck_env.config``).
+      shafts; a 1.25-ms physics step (``duck_env.vehicle.config``).
     * ``frame_skip`` so the control step stays 20 ms (16 substeps of 1.25 ms).
     * ``reset_noise_scale=1e-3``: initial speeds of at most 1 mm/s (a few percent of the
       paper's drive's mean speed) and shaft angles within 0.06°.
     * ``energy_cost_weight`` (default 0): the reward also subtracts ``energy_cost_weight ×
       Σ max(P, 0)`` with P each servo's mean electrical power (W) over the step,
-      ``info["electrical_power"]`` = ω0·mean(u·τ) (``duck_env.servo``: mechanical power plus
+      ``info["electrical_power"]`` = ω0·mean(u·τ) (``duck_env.physics.servo``: mechanical power plus
       copper loss; a stalled servo draws τ_s·ω0), reported as ``info["reward_energy"]``
       (≤ 0): for gaits that trade speed for cost of transport.
     * ``task`` (default ``None``: :class:`duck_env.tasks.SwimForward` of the three weights):
@@ -468,12 +468,12 @@ class DuckSwimV1Env(DuckSwimEnv):
       current, drag and added-mass coefficients, servo supply voltage and fin mass every
       episode
       from the env's seeded RNG (``True``: the default ranges of
-      :class:`duck_env.randomization.Randomization`, or a ``Randomization`` or a dict of
+      :class:`duck_env.vehicle.randomization.Randomization`, or a ``Randomization`` or a dict of
       its fields); every v1 reset ``info`` reports the episode's ``water_current`` (m/s,
       world), ``water_density`` (kg/m³), ``drag_scale``, ``added_mass_scale``,
       ``supply_voltage`` and ``fin_mass_scale``. ``config.current`` sets a steady current
       for every episode.
-    * ``config`` may also be a nested dict of :class:`~duck_env.config.DuckConfig` fields
+    * ``config`` may also be a nested dict of :class:`~duck_env.vehicle.config.DuckConfig` fields
       (``{"mechanism": {"torque_limit": 2.0}}``, as a YAML file gives).
     * ``info`` per mechanism (left, right): ``shaft_angle`` (rad), ``shaft_speed`` (rad/s),
       ``shaft_torque`` (N·m, the servo's output torque after the last substep),

@@ -2,7 +2,7 @@
 
 ``gymnasium.make_vec("duck_env/DuckSwim-v0", num_envs=N,
 vectorization_mode="vector_entry_point")`` returns it. A control step of all N vehicles
-is one call into the compiled kernel (:mod:`duck_env.kernel`; on the NumPy fallback, one
+is one call into the compiled kernel (:mod:`duck_env.physics.kernel`; on the NumPy fallback, one
 vectorized hydrodynamics pass per substep), and observations, rewards and info are
 computed from contiguous arrays. With the same seeds and actions it reproduces N single
 ``DuckSwimEnv``s on the same backend bit for bit (same physics code, same order of random
@@ -20,9 +20,6 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from duck_env.batch import BatchDuckSim
-from duck_env.config import DuckConfig
-from duck_env.cpus import available_cpus
 from duck_env.envs.duck_swim import (
     as_config,
     check_env_arguments,
@@ -32,14 +29,17 @@ from duck_env.envs.duck_swim import (
     v1_task,
 )
 from duck_env.envs.guard import CallGuard
+from duck_env.envs.observation import observation_space, observation_structure
 from duck_env.envs.readout import (
     Readout,
     mean_electrical_power,
     mean_power,
 )
-from duck_env.observation import observation_space, observation_structure
-from duck_env.randomization import Randomization, episode_water, water_info
+from duck_env.simulation.batch import BatchDuckSim
+from duck_env.simulation.cpus import available_cpus
 from duck_env.tasks import StepResult, SwimForward, Task, with_task_entries
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.randomization import Randomization, episode_water, water_info
 
 
 class DuckSwimVectorEnv(VectorEnv):

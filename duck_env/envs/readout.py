@@ -1,6 +1,6 @@
 """Observations and ``info`` of a batch of vehicles, read off the stepper's records.
 
-The records (:class:`duck_env.records.StepOutputs`) are the envs' one source of state:
+The records (:class:`duck_env.physics.records.StepOutputs`) are the envs' one source of state:
 the single env is a batch of one over them, the vector env a batch of N, so both observe,
 reward and report through a :class:`Readout`. A read-out gathers all its entries from the
 records' one block at positions computed once (``StepOutputs.positions``): a single env
@@ -14,11 +14,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from duck_env.config import MechanismConfig
-from duck_env.model import ModelIndex
-from duck_env.observation import SIZE
-from duck_env.records import StepOutputs
-from duck_env.servo import electrical_power
+from duck_env.envs.observation import SIZE
+from duck_env.physics.records import StepOutputs
+from duck_env.physics.servo import electrical_power
+from duck_env.vehicle.config import MechanismConfig
+from duck_env.vehicle.model import ModelIndex
 
 # recorded info entries, in their order in info: name -> (record, entries of a row of
 # it): a scalar (None), a per-foot pair (an index field name or two columns), or the sum
@@ -66,7 +66,7 @@ class Readout:
         self.outputs, self.index, self.version = outputs, index, version
         where, hull = outputs.positions, index.hull_body
         qpos, qvel = where("qpos"), where("qvel")
-        # observation entries copied from the records (its layout: duck_env.observation)
+        # observation entries copied from the records (its layout: duck_env.envs.observation)
         parts = [where("xpos")[:, hull]] if include_position else []
         parts += [qpos[:, 3:7], qvel[:, 0:3], qvel[:, 3:6]] if index.hull_free else \
             [np.repeat(where("time")[:, None], 10, axis=1)]  # placeholders, set below
@@ -190,7 +190,7 @@ def mean_power(outputs: StepOutputs) -> np.ndarray:
 def mean_electrical_power(outputs: StepOutputs, mechanism: MechanismConfig,
                           power: np.ndarray | None = None) -> np.ndarray:
     """Mean electrical power (N, 2) (W) each servo drew over the last call
-    (:func:`duck_env.servo.electrical_power`); ``power``: :func:`mean_power`, if known."""
+    (:func:`duck_env.physics.servo.electrical_power`); ``power``: :func:`mean_power`, if known."""
     completed = np.maximum(outputs.completed, 1)[:, None]
     power = mean_power(outputs) if power is None else power
     return electrical_power(outputs.command_torque_sum / completed, power, mechanism)

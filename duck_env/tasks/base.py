@@ -19,9 +19,9 @@ import numpy as np
 from gymnasium import spaces
 
 if TYPE_CHECKING:
-    from duck_env.model import ModelIndex
-    from duck_env.parameters import SimParameters
-    from duck_env.records import StepOutputs
+    from duck_env.physics.records import StepOutputs
+    from duck_env.vehicle.model import ModelIndex
+    from duck_env.vehicle.parameters import SimParameters
 
 
 @dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs µs every step

@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from duck_env.parameters import SimParameters, with_horizontal_current
 from duck_env.tasks.base import (
     StepResult,
     Task,
@@ -17,6 +16,7 @@ from duck_env.tasks.base import (
     hull_heading,
     wrap_angle,
 )
+from duck_env.vehicle.parameters import SimParameters, with_horizontal_current
 
 MAX_TARGET_DISTANCE = 50.0  # m: bound of the observed distance to the target
 

@@ -1,9 +1,10 @@
 """The per-simulation records both steppers write and the envs read, in one place.
 
 :class:`StepOutputs` is the one field list of the records: its fields, in order, are the
-compiled kernel's ``duck_outputs`` struct (``duck_env/csrc/duck_kernel.c``); the ctypes
-mirror (``duck_env.kernel.KernelOutputs``) is built from them with :data:`RECORD_DTYPES`, and
-the kernel's load checks the C struct field by field (names and offsets). The status
+compiled kernel's ``duck_outputs`` struct (``duck_env/physics/csrc/duck_kernel.c``); the
+ctypes mirror (``duck_env.physics.abi.KernelOutputs``) is built from them with
+:data:`RECORD_DTYPES`, and the kernel's load checks the C struct field by field (names and
+offsets). The status
 codes of ``StepOutputs.status`` and ``ERROR_SIZE`` are checked against the kernel's at
 load too. Also here: the limits that make a state insane (divergence) and the stops'
 slots in ``StepOutputs.stop``.
@@ -17,8 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from duck_env.hydro import HydroState, HydroTables
-from duck_env.model import ModelIndex
+from duck_env.physics.hydro import HydroState, HydroTables
+from duck_env.vehicle.model import ModelIndex
 
 ERROR_SIZE = 256  # bytes of MuJoCo error message kept per simulation (as in the C)
 # dtype of each record that is not float64 (the ctypes mirror's pointer types follow)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from duck_env.parameters import check_current
+from duck_env.vehicle.parameters import check_current
 
 FIN_MODES = ("passive", "locked_open", "locked_closed")
 FIN_MODELS = ("plate", "isolated_strips")
@@ -183,7 +183,7 @@ class MechanismConfig:
     shaft_range: float = math.radians(90.0)
     """Hard end stop of the shaft, ± this angle (rad). The paper swings ±60°. 90° keeps
     every point of an open fin (even 3° past its bar) at least 5 mm off the hull with the
-    shaft 3° past its stop (``duck_env.clearance.shaft_range_clearing_hull`` gives 96° for
+    shaft 3° past its stop (``duck_env.vehicle.clearance.shaft_range_clearing_hull`` gives 96° for
     that); v0's 100° let the inner fin reach into the hull."""
     servo_armature: float = 1.8e-3
     """Servo rotor inertia reflected to the shaft, J_rotor·N² (kg·m²): a coreless rotor of
@@ -380,7 +380,7 @@ class DuckConfig:
     """Gravitational acceleration (m/s²)."""
     current: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Velocity of the water (m/s, world x, y, z), steady and uniform: the Morison forces
-    act on the velocity relative to it (:mod:`duck_env.parameters`). Still water by
+    act on the velocity relative to it (:mod:`duck_env.vehicle.parameters`). Still water by
     default; a vector env can give each vehicle its own (``Stepper.parameters``)."""
     timestep: float = 0.00125
     """Physics time step (s): the largest step at which the stops hold within 3° under

@@ -1,6 +1,6 @@
 """Geometric clearance between the fins and the hull (kinematics only, no physics).
 
-The model has no contacts (see :mod:`duck_env.model`), so nothing stops a fin from
+The model has no contacts (see :mod:`duck_env.vehicle.model`), so nothing stops a fin from
 swinging through the hull. This module measures how close the fins come to the hull:
 
 * :func:`fin_grid`: a grid of points on a fin plate's mid-surface, in the fin frame;
@@ -13,7 +13,7 @@ swinging through the hull. This module measures how close the fins come to the h
 * :func:`shaft_range_clearing_hull`: the largest shaft amplitude that keeps every fin
   point at least a margin away from the hull, whatever the fins' opening angle.
 
-Frames (as built by :func:`duck_env.model.build_spec`): the hull is a capsule along its
+Frames (as built by :func:`duck_env.vehicle.model.build_spec`): the hull is a capsule along its
 body x axis, radius ``diameter/2``, whose segment runs from ``x = -(length/2 - diameter/2)``
 to ``+(length/2 - diameter/2)``. A fin body's frame has x along the chord, from the hinge
 (x = 0) to the free edge (x = chord), y normal to the plate and z along the span with its
@@ -32,8 +32,8 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from duck_env.config import DuckConfig
-from duck_env.model import ModelIndex, build_model
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.model import ModelIndex, build_model
 
 DEFAULT_FIN_OVERSHOOT = math.radians(3.0)
 """Default overshoot (rad) of the fins past the limit bar: how far the stiff but soft

@@ -18,7 +18,7 @@ spatial inertia, so its force follows Kirchhoff's equations, exactly like a rigi
 inertia in MuJoCo's recursive Newton-Euler: ``w = -(S α + ξ ×* S ξ)`` with ``α`` the
 body's spatial acceleration. The part proportional to the joint accelerations,
 ``Σ_b Y_bᵀ S_b Y_b q̈``, is implicit: it is added to the joint-space inertia matrix between
-``mj_step1`` and ``mj_step2`` (see :mod:`duck_env.stepping`), because the explicit form
+``mj_step1`` and ``mj_step2`` (see :mod:`duck_env.simulation.stepping`), because the explicit form
 ``-m_a a_{n-1}`` diverges once the added mass exceeds the body's own (as UUV Simulator,
 Gazebo and WEC-Sim users found). The
 velocity-product part (the bias acceleration ``cdof_dot q̇`` and ``ξ ×* S ξ``, which holds
@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from duck_env.parameters import (
+from duck_env.vehicle.parameters import (
     ADDED_MASS_SCALE,
     CURRENT,
     DENSITY_RATIO,
@@ -243,7 +243,7 @@ def drag_point_forces(
     Args: ``twists`` (..., B, 6) body-frame twists relative to the water; ``force_scale``
     (..., F) the plates' normal-force pair factors g (plate model only); ``drag_factor``
     and ``lift_factor`` (...) multiply every k and κ (a vehicle's density ratio and drag
-    scale, :mod:`duck_env.parameters`). Returns the point forces (..., P, 3)
+    scale, :mod:`duck_env.vehicle.parameters`). Returns the point forces (..., P, 3)
     in body axes (N), the resulting body wrenches (..., B, 6) about the body origins, and
     the drag's damping matrices (..., B, 6, 6) ``-∂w/∂ξ = Σ_p G_pᵀ diag(2 k |v|) G_p``.
 
@@ -405,7 +405,7 @@ def hydrodynamic_loads(
     (..., B, 3, 3), the point MuJoCo's ``cdof``/``cvel`` refer to ``ref`` (..., B, 3),
     ``cdof`` and ``cdof_dot`` (..., nv, 6), ``qvel`` (..., nv) and ``qpos`` (..., nq), all
     as left by ``mj_step1``; each simulation's row of the parameter channel
-    ``parameters`` (..., P) (:mod:`duck_env.parameters`; ``None``: nominal, still water).
+    ``parameters`` (..., P) (:mod:`duck_env.vehicle.parameters`; ``None``: nominal, still water).
 
     In a current U the water's forces depend on the motion relative to it alone (a steady
     uniform current has no pressure gradient): the twist ξ_r = ξ − (0, U_b), with U_b =

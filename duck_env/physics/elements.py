@@ -1,11 +1,12 @@
-"""The vehicle's hydrodynamic elements: config geometry -> :class:`~duck_env.hydro.HydroTables`.
+"""The vehicle's hydrodynamic elements: config geometry ->
+:class:`~duck_env.physics.hydro.HydroTables`.
 
-Body frames (see :mod:`duck_env.model`): the hull's x is its axis; a shaft's body frame
+Body frames (see :mod:`duck_env.vehicle.model`): the hull's x is its axis; a shaft's body frame
 has its origin at the hinge with the rod along -z; a fin's frame has x along the chord
 (hinge to free edge), y along the plate normal and z along the span, origin at
 mid-span on the hinge line.
 
-Per element (Morison, coefficients from :mod:`duck_env.config`):
+Per element (Morison, coefficients from :mod:`duck_env.vehicle.config`):
 
 * hull: axial drag ½ρC_Dx·πD²/4, cross-flow drag ½ρC_Dc·D·L spread over four
   Gauss-Legendre stations; axial added mass k1·ρV, cross-flow strip added mass
@@ -25,8 +26,7 @@ import math
 import mujoco
 import numpy as np
 
-from duck_env.config import DuckConfig
-from duck_env.hydro import (
+from duck_env.physics.hydro import (
     GAUSS2_NODES,
     GAUSS2_WEIGHTS,
     HydroTables,
@@ -35,7 +35,8 @@ from duck_env.hydro import (
     skew,
     strip_added_mass,
 )
-from duck_env.model import ModelIndex
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.model import ModelIndex
 
 EX, EY, EZ = np.eye(3)
 

@@ -1,22 +1,16 @@
-"""Forces people want to look at, read off the last substep (never fed back into physics).
-
-The array functions are the NumPy reference (the compiled kernel computes the same in C,
-see :mod:`duck_env.stepping`) and accept a leading batch axis; the ``DuckSim`` wrappers
-read the stepper's records of the last substep, for scripts and tests. The envs' ``info``
-is :mod:`duck_env.envs.readout`'s.
+"""Fin thrust and hull drag from the hydro state: the NumPy reference of two kernel
+records (``fin_force``, ``hull_drag``; the compiled kernel computes the same in C, see
+:mod:`duck_env.simulation.stepping`). Never fed back into the physics; the functions
+accept a leading batch axis. Reading them off a simulation:
+:mod:`duck_env.simulation.readers`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-from duck_env.hydro import HydroState, HydroTables
-from duck_env.model import ModelIndex
-
-if TYPE_CHECKING:
-    from duck_env.sim import DuckSim
+from duck_env.physics.hydro import HydroState, HydroTables
+from duck_env.vehicle.model import ModelIndex
 
 
 def _rows(tables: HydroTables, bodies: np.ndarray) -> np.ndarray:
@@ -46,20 +40,3 @@ def fin_thrust(
 def hull_axial_drag(tables: HydroTables, index: ModelIndex, state: HydroState) -> np.ndarray:
     """Morison drag (N) on the hull along its own axis; negative when resisting motion."""
     return state.drag[..., _rows(tables, np.array([index.hull_body]))[0], 3]
-
-
-def fin_forces(sim: DuckSim) -> np.ndarray:
-    """:func:`fin_thrust` of a ``DuckSim``'s last substep (zeros before the first)."""
-    return sim.stepper.outputs.fin_force[0].copy()
-
-
-def hull_drag(sim: DuckSim) -> float:
-    """:func:`hull_axial_drag` of a ``DuckSim``'s last substep (0 before the first)."""
-    return float(sim.stepper.outputs.hull_drag[0])
-
-
-def stop_forces(sim: DuckSim) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint torques (N·m) of the limit bars and buffer blocks after the last substep,
-    each (left, right); see :func:`duck_env.records.stop_torques`."""
-    stop = sim.stepper.outputs.stop[0]
-    return stop[0:2].copy(), stop[2:4].copy()

@@ -1,7 +1,7 @@
 """The servo as a DC motor behind a gear: its output torque line, its drive's soft travel
 limit and its electrical power.
 
-MuJoCo computes the output torque (``duck_env.model``: gain τ_s, affine bias −τ_s/ω0·ω,
+MuJoCo computes the output torque (``duck_env.vehicle.model``: gain τ_s, affine bias −τ_s/ω0·ω,
 force range ±τ_s): τ = clip(τ_s (u − ω/ω0), −τ_s, τ_s) for the command u ∈ [−1, 1], the
 fraction of the supply voltage the drive applies. Before each physics substep the drive
 caps the command near the shaft's end stops (:func:`travel_limited_command`, the
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from duck_env.config import MechanismConfig
+from duck_env.vehicle.config import MechanismConfig
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,11 @@
-"""Many vehicles of one model, stepped together by one :mod:`duck_env.stepping` stepper.
+"""Many vehicles of one model, stepped together by one :mod:`duck_env.simulation.stepping` stepper.
 
 With the compiled kernel a call advances every simulation by a whole control step in C
 (on ``num_threads`` threads); on the NumPy path the water loads of all simulations are
-one vectorized :func:`~duck_env.hydro.hydrodynamic_loads` per substep. Either way each
-simulation follows exactly the arithmetic of a single :class:`~duck_env.sim.DuckSim` on
+one vectorized :func:`~duck_env.physics.hydro.hydrodynamic_loads` per substep. Either way each
+simulation follows exactly the arithmetic of a single :class:`~duck_env.simulation.sim.DuckSim` on
 the same backend, and the per-simulation records land in contiguous arrays
-(:class:`~duck_env.records.StepOutputs`) that the vector env reads without touching
+(:class:`~duck_env.physics.records.StepOutputs`) that the vector env reads without touching
 the N ``MjData``.
 """
 
@@ -14,12 +14,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from duck_env.config import DuckConfig
-from duck_env.hydro import HydroState
-from duck_env.parameters import default_rows
-from duck_env.records import StepOutputs
-from duck_env.sim import DuckSim
-from duck_env.stepping import make_stepper
+from duck_env.physics.hydro import HydroState
+from duck_env.physics.records import StepOutputs
+from duck_env.simulation.sim import DuckSim
+from duck_env.simulation.stepping import make_stepper
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.parameters import default_rows
 
 
 class BatchDuckSim:
@@ -32,7 +32,7 @@ class BatchDuckSim:
     diverged, so its hydrodynamic state in ``outputs`` is meaningful).
 
     Args: ``config``, ``num_sims``, ``num_threads`` (threads of the compiled kernel) and
-    ``backend`` (see :mod:`duck_env.kernel`).
+    ``backend`` (see :mod:`duck_env.physics.kernel`).
     """
 
     def __init__(self, config: DuckConfig | None = None, num_sims: int = 1, *,

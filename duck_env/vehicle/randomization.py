@@ -1,7 +1,7 @@
 """Domain randomization: a new water, coefficients and servo supply for every episode.
 
 A :class:`Randomization` holds the ranges; at each reset the env draws one
-:class:`~duck_env.parameters.SimParameters` per vehicle from its own seeded RNG and puts
+:class:`~duck_env.vehicle.parameters.SimParameters` per vehicle from its own seeded RNG and puts
 it on the per-simulation parameter channel, so every vehicle of a native vector env gets
 its own draw and seeded runs stay reproducible. The draws are reported in the reset
 ``info`` (``water_current``, ``water_density``, ``drag_scale``, ``added_mass_scale``,
@@ -35,7 +35,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from duck_env.parameters import MAX_CURRENT, SimParameters, with_horizontal_current
+from duck_env.vehicle.parameters import MAX_CURRENT, SimParameters, with_horizontal_current
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ Columns (SI units):
   model keeps the nominal fins; the difference, (k − 1) times each fin's spatial
   inertia, enters as an extra rigid-body term: in the joint-space inertia, with its
   velocity-product (Coriolis) wrench on the absolute motion and its weight
-  (:func:`duck_env.hydro.extra_fin_mass_loads`). It moves the vehicle as a model with
+  (:func:`duck_env.physics.hydro.extra_fin_mass_loads`). It moves the vehicle as a model with
   k-times heavier fins would, except that the stops' and gears' softness stays the one
   MuJoCo derived for the nominal fins (``dof_invweight0``); like the water columns it
   takes effect through the water loads, so not with ``hydrodynamics=False``.

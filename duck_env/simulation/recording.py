@@ -2,7 +2,7 @@
 
 A :class:`SubstepRecorder` is a callable ``recorder(sim)``: pass it to
 ``DuckSwimEnv.substep_callbacks`` or call it after each ``DuckSim.step()``. Forces come
-from :mod:`duck_env.diagnostics` (the one place that computes them).
+from :mod:`duck_env.simulation.readers` (the records the stepper computes them into).
 
 Timing: after ``DuckSim.step()`` the state (``qpos``, ``qvel``) is at the end of the
 substep, while forces and accelerations are those that acted during it; both are
@@ -16,8 +16,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from duck_env.diagnostics import fin_forces, hull_drag, stop_forces
-from duck_env.sim import DuckSim
+from duck_env.simulation.readers import fin_forces, hull_drag, stop_forces
+from duck_env.simulation.sim import DuckSim
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def hull_added_mass_force(sim: DuckSim) -> float:
     """Added-mass reaction (N) on the hull along its own axis in the last substep.
 
     Morison's inertia term −C_a ρ V a (paper eq. 5) of the hull; with
-    :func:`~duck_env.diagnostics.hull_drag` it makes the hull's whole Morison force.
+    :func:`~duck_env.simulation.readers.hull_drag` it makes the hull's whole Morison force.
     """
     hydro_state = sim.last_hydro
     if hydro_state is None:

@@ -1,8 +1,8 @@
-"""The compiled substep loop (``duck_env/csrc/duck_kernel.c``), built on first use.
+"""The compiled substep loop (``duck_env/physics/csrc/duck_kernel.c``), built on first use.
 
 Python calls per simulation per substep bound the NumPy path's speed: the implicit added
 mass must enter ``data.M`` between ``mj_step1`` and ``mj_step2``. The C kernel runs that
-sequence and the water loads of :func:`duck_env.hydro.hydrodynamic_loads` for N vehicles
+sequence and the water loads of :func:`duck_env.physics.hydro.hydrodynamic_loads` for N vehicles
 and several substeps in one call, on POSIX threads. It is compiled with the system C
 compiler against the installed MuJoCo's own headers and library, cached per source,
 MuJoCo version and platform, and loaded with ``ctypes``.
@@ -31,7 +31,6 @@ them); ``DUCK_ENV_MUJOCO_TIMERS=1`` keeps them running.
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import functools
 import hashlib
 import os
@@ -47,73 +46,15 @@ import warnings
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
-from duck_env import parameters
-from duck_env.records import DIVERGED, ERROR_SIZE, MUJOCO_ERROR, RECORD_DTYPES, StepOutputs
+from duck_env.physics import abi
+from duck_env.physics.abi import KernelUnavailable
 
 SOURCE = Path(__file__).with_name("csrc") / "duck_kernel.c"
 BACKENDS = ("auto", "c", "numpy")
 
-INT_P = ctypes.POINTER(ctypes.c_int)
-DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-
-
-class KernelUnavailable(RuntimeError):
-    """The compiled kernel cannot be built or loaded on this machine."""
-
-
 class KernelFallbackWarning(UserWarning):
     """``auto`` fell back to the NumPy path because the kernel cannot be built."""
-
-
-class KernelTables(ctypes.Structure):
-    """Mirror of ``duck_tables`` in duck_kernel.c."""
-
-    _fields_ = [
-        ("nbody", ctypes.c_int), ("npoint", ctypes.c_int), ("nbuoy", ctypes.c_int),
-        ("nv", ctypes.c_int),
-        ("body_id", INT_P), ("root_id", INT_P), ("dof_mask", DOUBLE_P),
-        ("point_body", INT_P), ("point_pos", DOUBLE_P), ("point_k", DOUBLE_P),
-        ("point_lift", DOUBLE_P),
-        ("buoy_body", INT_P), ("buoy_pos", DOUBLE_P), ("buoy_force", DOUBLE_P),
-        ("added_mass", DOUBLE_P), ("m_address", INT_P),
-        ("npower", ctypes.c_int), ("power_actuator", INT_P), ("power_dof", INT_P),
-        ("tendon_slot", INT_P), ("nslot", ctypes.c_int),
-        ("nthrust", ctypes.c_int), ("thrust_row", INT_P), ("thrust_side", INT_P),
-        ("hull_row", ctypes.c_int), ("hull_body", ctypes.c_int),
-        ("max_speed", ctypes.c_double),
-        ("nplate", ctypes.c_int), ("nstrip", ctypes.c_int),
-        ("plate_row", INT_P), ("plate_qpos", INT_P), ("plate_dof", INT_P),
-        ("point_plate", INT_P), ("plate_strip_pos", DOUBLE_P), ("plate_strip_mass", DOUBLE_P),
-        ("plate_chord", ctypes.c_double), ("plate_mass_folded", ctypes.c_double),
-        ("plate_mass_open", ctypes.c_double), ("plate_force_folded", ctypes.c_double),
-        ("joint_slot", INT_P),
-        ("power_qpos", INT_P), ("travel_deceleration", ctypes.c_double),
-        ("travel_time", ctypes.c_double),
-        ("travel_gain", ctypes.c_double), ("travel_torque_limit", ctypes.c_double),
-        ("travel_back_emf", ctypes.c_double), ("travel_low", ctypes.c_double),
-        ("travel_high", ctypes.c_double),
-        ("nparam", ctypes.c_int), ("params", DOUBLE_P),
-        ("nangle", ctypes.c_int), ("angle_qpos", INT_P),
-        ("nmass", ctypes.c_int), ("mass_row", INT_P), ("mass_inertia", DOUBLE_P),
-        ("mass_kg", DOUBLE_P), ("mass_com", DOUBLE_P), ("gravity", DOUBLE_P),
-    ]
-
-
-def pointer_type(dtype: type) -> type:
-    """The ctypes pointer type of a record array of ``dtype``."""
-    return {np.float64: DOUBLE_P, np.int32: INT_P, np.uint8: ctypes.POINTER(ctypes.c_ubyte),
-            }[dtype]
-
-
-class KernelOutputs(ctypes.Structure):
-    """Mirror of ``duck_outputs`` in duck_kernel.c."""
-
-    # built from the one field list (duck_env.records.StepOutputs); checked against the
-    # C struct field by field at load
-    _fields_ = [(field.name, pointer_type(RECORD_DTYPES.get(field.name, np.float64)))
-                for field in dataclasses.fields(StepOutputs)]
 
 
 def backend_setting() -> str:
@@ -366,25 +307,9 @@ def _load_library() -> ctypes.CDLL:
         raise KernelUnavailable(
             f"kernel built for MuJoCo {lib.duck_mujoco_version()}, running "
             f"{mujoco.mj_version()}; delete {target}")
-    for name, struct in (("tables", KernelTables), ("outputs", KernelOutputs)):
-        size = getattr(lib, f"duck_sizeof_{name}")()
-        if size != ctypes.sizeof(struct):
-            raise KernelUnavailable(f"duck_{name} is {size} bytes in C but "
-                                    f"{ctypes.sizeof(struct)} in kernel.py; rebuild")
-    _check_layout(lib)
-    _check_parameters(lib)
-    if lib.duck_error_size() != ERROR_SIZE:
-        raise KernelUnavailable("ERROR_SIZE differs between duck_kernel.c and records.py")
-    if (lib.duck_status(0), lib.duck_status(1)) != (DIVERGED, MUJOCO_ERROR):
-        raise KernelUnavailable("the status codes differ between duck_kernel.c and records.py")
-    lib.duck_keep_mujoco_timers.argtypes = [ctypes.c_int]
+    abi.check(lib)
+    abi.declare(lib)
     lib.duck_keep_mujoco_timers(int(keep_mujoco_timers()))
-    lib.duck_advance.restype = ctypes.c_int
-    lib.duck_advance.argtypes = [
-        ctypes.POINTER(KernelTables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), INT_P,
-        ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int, DOUBLE_P,
-        ctypes.POINTER(KernelOutputs),
-    ]
     return lib
 
 
@@ -392,49 +317,3 @@ def keep_mujoco_timers() -> bool:
     """``DUCK_ENV_MUJOCO_TIMERS`` set (to anything but ``0``): MuJoCo's timers keep running
     during the kernel's substeps."""
     return os.environ.get("DUCK_ENV_MUJOCO_TIMERS", "0") not in ("", "0")
-
-
-def _check_layout(lib: ctypes.CDLL) -> None:
-    """``KernelUnavailable`` unless each ctypes mirror has the C struct's fields in the
-    same order at the same offsets (a size check alone misses a swap of two fields)."""
-    lib.duck_field.restype = ctypes.c_int
-    lib.duck_field.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(ctypes.c_char_p),
-                               ctypes.POINTER(ctypes.c_long)]
-    for which, struct in enumerate((KernelTables, KernelOutputs)):
-        name, offset = ctypes.c_char_p(), ctypes.c_long()
-        count = lib.duck_field(which, -1, ctypes.byref(name), ctypes.byref(offset))
-        mirror = [(field, getattr(struct, field).offset) for field, _ in struct._fields_]
-        in_c = []
-        for i in range(count):
-            lib.duck_field(which, i, ctypes.byref(name), ctypes.byref(offset))
-            in_c.append((name.value.decode(), offset.value))
-        if in_c != mirror:
-            pairs = zip(in_c, mirror, strict=False)  # the shorter list ends the pairs
-            first = next((i for i, (a, b) in enumerate(pairs) if a != b),
-                         min(len(in_c), len(mirror)))
-            raise KernelUnavailable(
-                f"{struct.__name__} in kernel.py does not match its C struct from field "
-                f"{first} (C: {in_c[first:first + 1]}, Python: {mirror[first:first + 1]})")
-
-
-def _check_parameters(lib: ctypes.CDLL) -> None:
-    """``KernelUnavailable`` unless the kernel's parameter columns are
-    :data:`duck_env.parameters.NAMES`, in order."""
-    lib.duck_parameter.restype = ctypes.c_int
-    lib.duck_parameter.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_char_p)]
-    name = ctypes.c_char_p()
-    count = lib.duck_parameter(-1, ctypes.byref(name))
-    in_c = []
-    for i in range(count):
-        lib.duck_parameter(i, ctypes.byref(name))
-        in_c.append(name.value.decode())
-    if tuple(in_c) != parameters.NAMES:
-        raise KernelUnavailable(f"the kernel's parameter columns {in_c} are not "
-                                f"duck_env.parameters.NAMES {list(parameters.NAMES)}")
-
-
-def pointer(array: np.ndarray, kind=DOUBLE_P):
-    """ctypes pointer to a C-contiguous array (the array must outlive its use)."""
-    if not array.flags.c_contiguous:
-        raise ValueError("the kernel needs C-contiguous arrays")
-    return array.ctypes.data_as(kind)

@@ -2,14 +2,14 @@
 
 Per simulation and substep both run ``mj_step1`` → water loads → ``mj_factorM`` →
 ``mj_step2`` → divergence check, and leave the same per-simulation records in a
-:class:`StepOutputs` (:mod:`duck_env.records`): the hydrodynamic state of the last
+:class:`StepOutputs` (:mod:`duck_env.physics.records`): the hydrodynamic state of the last
 substep, the summed shaft power and substep count of the call, the status (diverged,
 MuJoCo error), and a snapshot of the fields the envs read (so a batch of envs reads
 contiguous arrays instead of N ``MjData``).
 
-* :class:`NumpyStepper` runs :func:`duck_env.hydro.hydrodynamic_loads`, the reference
+* :class:`NumpyStepper` runs :func:`duck_env.physics.hydro.hydrodynamic_loads`, the reference
   physics, once per substep for all active simulations;
-* :class:`CompiledStepper` runs the same arithmetic in C (``duck_env/csrc``), whole
+* :class:`CompiledStepper` runs the same arithmetic in C (``duck_env/physics/csrc``), whole
   calls of several substeps and N simulations at a time, on ``num_threads`` threads.
 
 They agree to rounding (tested); each is deterministic and independent of batch size and
@@ -20,29 +20,25 @@ from __future__ import annotations
 
 import copy
 import ctypes
-from dataclasses import fields
 
 import mujoco
 import numpy as np
 
-from duck_env import kernel
-from duck_env.diagnostics import fin_thrust, hull_axial_drag
-from duck_env.hydro import HydroState, HydroTables, hydrodynamic_loads
-from duck_env.model import ModelIndex
-from duck_env.parameters import NUM_PARAMETERS, SUPPLY_VOLTAGE, default_rows
-from duck_env.records import (
+from duck_env.physics import abi, kernel
+from duck_env.physics.forces import fin_thrust, hull_axial_drag
+from duck_env.physics.hydro import HydroState, HydroTables, hydrodynamic_loads
+from duck_env.physics.records import (
     DIVERGED,
-    DIVERGENCE_SPEED,
     ERROR_SIZE,
     MUJOCO_ERROR,
-    NUM_STOPS,
-    RECORD_DTYPES,
     StepOutputs,
     state_sane,
     stop_slots,
     stop_torques,
 )
-from duck_env.servo import TravelLimit, travel_limited_command
+from duck_env.physics.servo import TravelLimit, travel_limited_command
+from duck_env.vehicle.model import ModelIndex
+from duck_env.vehicle.parameters import SUPPLY_VOLTAGE, default_rows
 
 
 def reset_data(
@@ -62,7 +58,7 @@ class Stepper:
     outputs is ``datas[i]``), ``num_threads`` (used by the compiled kernel), the servo
     drive's ``travel`` limit (``None``: off) and the initial rows of the parameter
     channel ``parameters`` (N, P) (default: nominal, still water; see
-    :mod:`duck_env.parameters`). Each substep the drive's command, the
+    :mod:`duck_env.vehicle.parameters`). Each substep the drive's command, the
     caller's ``ctrl`` capped by the travel limit, is in ``data.ctrl``; between calls
     ``data.ctrl`` holds the caller's. A stepper is not thread-safe: call it from one
     Python thread at a time.
@@ -77,7 +73,7 @@ class Stepper:
         self.model, self.index, self.tables, self.datas = model, index, tables, datas
         self.num_threads = int(num_threads)
         self.travel = travel
-        # the per-simulation parameter channel (duck_env.parameters), read every substep;
+        # the per-simulation parameter channel (duck_env.vehicle.parameters), read every substep;
         # write rows in place (the kernel holds its address)
         self.parameters = default_rows(len(datas))
         if parameters is not None:
@@ -329,7 +325,8 @@ class NumpyStepper(Stepper):
 
 
 class CompiledStepper(Stepper):
-    """The C kernel of :mod:`duck_env.kernel`; same records, one call per ``advance``."""
+    """The C kernel of :mod:`duck_env.physics.kernel` (its tables and records packed by
+    :mod:`duck_env.physics.abi`); same records, one call per ``advance``."""
 
     backend = "c"
 
@@ -337,76 +334,25 @@ class CompiledStepper(Stepper):
         super().__init__(*args, **kwargs)
         self._lib = kernel.load_library()
         model, tables, index, out = self.model, self.tables, self.index, self.outputs
-        tendon_slot, joint_slot = stop_slots(model, index)
-        self._keep = arrays = {
-            "body_id": tables.body_ids, "root_id": tables.root_ids,
-            "point_body": tables.point_body, "buoy_body": tables.buoy_body,
-            "power_actuator": index.actuators, "power_dof": index.shaft_dof,
-            "power_qpos": index.shaft_qpos,
-            "tendon_slot": tendon_slot, "joint_slot": joint_slot, "m_address": _m_address(model),
-            "thrust_row": np.searchsorted(tables.body_ids, np.concatenate(
-                [index.fin_a_bodies, index.fin_b_bodies])),
-            "thrust_side": np.array([0, 1, 0, 1]),
-            "plate_row": tables.plate_row, "plate_qpos": tables.plate_qpos,
-            "plate_dof": tables.plate_dof, "point_plate": tables.point_plate,
-            "mass_row": tables.mass_row,
-        }
-        for name, value in arrays.items():
-            arrays[name] = np.ascontiguousarray(value, dtype=np.int32)
-        for name, value in (("dof_mask", tables.dof_mask), ("point_pos", tables.point_pos),
-                            ("point_k", tables.point_k), ("point_lift", tables.point_lift),
-                            ("buoy_pos", tables.buoy_pos), ("buoy_force", tables.buoy_force),
-                            ("added_mass", tables.added_mass),
-                            ("mass_inertia", tables.mass_inertia),
-                            ("mass_kg", tables.mass_kg), ("mass_com", tables.mass_com),
-                            ("gravity", tables.gravity),
-                            ("plate_strip_pos", tables.plate_strip_pos),
-                            ("plate_strip_mass", tables.plate_strip_mass)):
-            arrays[name] = np.ascontiguousarray(value, dtype=np.float64)
-        int_p = ctypes.POINTER(ctypes.c_int)
-        self._tables = kernel.KernelTables(
-            nbody=tables.num_bodies, npoint=len(tables.point_body), nbuoy=len(tables.buoy_body),
-            nv=model.nv, npower=2, nslot=NUM_STOPS, nthrust=4,
-            hull_row=int(np.searchsorted(tables.body_ids, index.hull_body)),
-            hull_body=int(index.hull_body), max_speed=DIVERGENCE_SPEED,
-            nplate=len(tables.plate_row), nstrip=len(tables.plate_strip_mass),
-            plate_chord=tables.plate_chord, plate_mass_folded=tables.plate_mass_folded,
-            plate_mass_open=tables.plate_mass_open, plate_force_folded=tables.plate_force_folded,
-            **_travel_fields(self.travel), nparam=NUM_PARAMETERS,
-            params=kernel.pointer(self.parameters), nangle=len(self.angle_qpos),
-            angle_qpos=kernel.pointer(self.angle_qpos, int_p), nmass=len(tables.mass_row),
-            **{name: kernel.pointer(a, int_p if a.dtype == np.int32 else kernel.DOUBLE_P)
-               for name, a in arrays.items()},
-        )
-        self._outputs = kernel.KernelOutputs(**{
-            f.name: kernel.pointer(getattr(out, f.name), kernel.pointer_type(
-                RECORD_DTYPES.get(f.name, np.float64)))
-            for f in fields(out)
-        })
-        if tables.plate_model != (len(tables.plate_row) > 0):  # C switches on nplate
-            raise ValueError("plate model tables without plates (or plates without the model)")
-        if (tables.point_lift[tables.point_plate < 0] != 0).any() and tables.plate_model:
-            raise ValueError("the kernel's plate model has lift on fins only")
-        pairs = tables.dof_mask[:, :, None] * tables.dof_mask[:, None, :] > 0
-        if (np.tril(np.any(pairs, axis=0)) & (arrays["m_address"] < 0)).any():
-            raise ValueError("two DoFs moving one hydro body share no entry of MuJoCo's "
-                             "sparse inertia; the kernel cannot add their added mass")
+        self._tables, self._keep = abi.pack_tables(model, index, tables, self.travel,
+                                                    self.parameters, self.angle_qpos)
+        self._outputs = abi.pack_outputs(out)
         self._tables_ref = ctypes.byref(self._tables)
         self._outputs_ref = ctypes.byref(self._outputs)
         self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
         self._all = np.arange(len(self.datas), dtype=np.int32)
-        self._all_p = kernel.pointer(self._all, ctypes.POINTER(ctypes.c_int))
+        self._all_p = abi.pointer(self._all, ctypes.POINTER(ctypes.c_int))
         self._model = ctypes.c_void_p(model._address)
 
     def _advance(self, ids, nsub, ctrl, hydrodynamics):
         if ids is None:
             ids, ids_p = self._all, self._all_p
         else:
-            ids_p = kernel.pointer(ids, ctypes.POINTER(ctypes.c_int))
+            ids_p = abi.pointer(ids, ctypes.POINTER(ctypes.c_int))
         self._lib.duck_advance(
             self._tables_ref, self._model, self._datas, ids_p, len(ids), nsub,
             self.num_threads, 1 if hydrodynamics else 0,
-            None if ctrl is None else kernel.pointer(ctrl), self._outputs_ref,
+            None if ctrl is None else abi.pointer(ctrl), self._outputs_ref,
         )
 
     def __deepcopy__(self, memo: dict) -> CompiledStepper:
@@ -419,16 +365,6 @@ class CompiledStepper(Stepper):
         copied._reset_time[:] = self._reset_time
         memo[id(self)] = copied
         return copied
-
-
-def _travel_fields(travel: TravelLimit | None) -> dict[str, float]:
-    """The kernel's ``travel_*`` table fields (deceleration 0: no limit)."""
-    if travel is None:
-        return {"travel_deceleration": 0.0, "travel_torque_limit": 1.0}
-    return {"travel_deceleration": travel.deceleration, "travel_time": travel.time,
-            "travel_gain": travel.gain,
-            "travel_torque_limit": travel.torque_limit, "travel_back_emf": travel.back_emf,
-            "travel_low": travel.low, "travel_high": travel.high}
 
 
 def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
@@ -450,16 +386,6 @@ def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
     """The stepper of ``backend`` (``auto``/``c``/``numpy``; default ``DUCK_ENV_BACKEND``)."""
     kind = CompiledStepper if kernel.resolve_backend(backend) == "c" else NumpyStepper
     return kind(model, index, tables, datas, num_threads, travel=travel, parameters=parameters)
-
-
-def _m_address(model: mujoco.MjModel) -> np.ndarray:
-    """(nv, nv) index into ``data.M`` (MuJoCo's CSR lower triangle) of each entry, or -1."""
-    address = np.full((model.nv, model.nv), -1, dtype=np.int32)
-    for row in range(model.nv):
-        start = model.M_rowadr[row]
-        for entry in range(start, start + model.M_rownnz[row]):
-            address[row, model.M_colind[entry]] = entry
-    return address
 
 
 def as_slice(ids: np.ndarray) -> slice | np.ndarray:

@@ -12,7 +12,7 @@ equal. The limit bar (θ = ``stops.open_angle``) and the buffer block
 each with its own ``solref``; their constraint force is the stop torque.
 
 MuJoCo's own fluid model is left off (``density = 0``): it omits added mass and would
-count drag twice; :mod:`duck_env.hydro` supplies all hydrodynamic and buoyancy forces.
+count drag twice; :mod:`duck_env.physics.hydro` supplies all hydrodynamic and buoyancy forces.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from duck_env.config import DuckConfig
+from duck_env.vehicle.config import DuckConfig
 
 SIDES = ("left", "right")  # mechanism order everywhere: left first
 FIN_QUAT = np.array([0.0, 0.0, 0.0, 1.0])  # fin frame = shaft frame turned 180° about z

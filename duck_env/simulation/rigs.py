@@ -31,8 +31,8 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from duck_env.model import SIDES
-from duck_env.sim import DuckSim
+from duck_env.simulation.sim import DuckSim
+from duck_env.vehicle.model import SIDES
 
 # MuJoCo clamps the impedance to [1e-4, 0.9999]; a driver should be as hard as allowed.
 DRIVE_SOLIMP = [0.9999, 0.9999, 0.001, 0.5, 2.0]

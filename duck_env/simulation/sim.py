@@ -1,7 +1,7 @@
 """One vehicle: its compiled model and data, stepped with Morison hydrodynamics.
 
 The substeps themselves (kinematics -> water loads -> integration) run in
-:mod:`duck_env.stepping`, compiled or in NumPy; the env, scripts and tests call this.
+:mod:`duck_env.simulation.stepping`, compiled or in NumPy; the env, scripts and tests call this.
 """
 
 from __future__ import annotations
@@ -11,15 +11,15 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from duck_env import hydro
-from duck_env.config import DuckConfig
-from duck_env.elements import build_hydro_tables
-from duck_env.hydro import HydroState
-from duck_env.model import build_model
-from duck_env.parameters import default_rows
-from duck_env.records import DIVERGENCE_SPEED, state_sane, velocities_sane
-from duck_env.servo import TravelLimit
-from duck_env.stepping import as_slice, make_stepper, reset_data
+from duck_env.physics import hydro
+from duck_env.physics.elements import build_hydro_tables
+from duck_env.physics.hydro import HydroState
+from duck_env.physics.records import DIVERGENCE_SPEED, state_sane, velocities_sane
+from duck_env.physics.servo import TravelLimit
+from duck_env.simulation.stepping import as_slice, make_stepper, reset_data
+from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.model import build_model
+from duck_env.vehicle.parameters import default_rows
 
 __all__ = ["DIVERGENCE_SPEED", "DuckSim", "SimulationDiverged", "reset_data", "velocities_sane"]
 
@@ -36,8 +36,8 @@ class DuckSim:
         hydrodynamics: ``False`` skips all water forces (plain ``mj_step``), for
             benchmarks and comparisons.
         spec_hook: optional edit of the ``MjSpec`` before compiling (see
-            :func:`duck_env.model.build_model`).
-        backend: ``"auto"``, ``"c"`` or ``"numpy"`` (see :mod:`duck_env.kernel`);
+            :func:`duck_env.vehicle.model.build_model`).
+        backend: ``"auto"``, ``"c"`` or ``"numpy"`` (see :mod:`duck_env.physics.kernel`);
             default: the ``DUCK_ENV_BACKEND`` environment variable, else ``auto``.
     """
 

@@ -1,8 +1,8 @@
 /* Compiled substep loop of duck_env: mj_step1 -> water loads -> mj_factorM -> mj_step2.
 
-   The same physics as duck_env.hydro.hydrodynamic_loads (the NumPy reference), written
+   The same physics as duck_env.physics.hydro.hydrodynamic_loads (the NumPy reference), written
    out per simulation so that N vehicles step without returning to Python between
-   substeps, on a few POSIX threads. duck_env/kernel.py builds this file against the
+   substeps, on a few POSIX threads. duck_env/physics/kernel.py builds this file against the
    installed MuJoCo's headers and loads it with ctypes; the layouts of the structs below
    are mirrored there. Arrays are row-major float64; spatial vectors are [angular, linear]
    as in MuJoCo. Units: SI throughout.
@@ -23,7 +23,7 @@
 
 #include <mujoco/mujoco.h>
 
-/* Static description of the hydrodynamic elements (duck_env.hydro.HydroTables). */
+/* Static description of the hydrodynamic elements (duck_env.physics.hydro.HydroTables). */
 typedef struct {
   int nbody, npoint, nbuoy, nv;
   const int* body_id;        /* (B,) MuJoCo body ids */
@@ -48,7 +48,7 @@ typedef struct {
   const int* thrust_side;    /* (nthrust,) and the mechanism (0 left, 1 right) each is on */
   int hull_row, hull_body;   /* the hull's row in body_id and MuJoCo id */
   double max_speed;          /* |qvel| at or above this (or NaN) means divergence */
-  /* fins as hinged plates (duck_env.hydro, plate model); nplate = 0 turns it off */
+  /* fins as hinged plates (duck_env.physics.hydro, plate model); nplate = 0 turns it off */
   int nplate, nstrip;
   const int* plate_row;      /* (F,) row in body_id of each plate */
   const int* plate_qpos;     /* (F,) qpos address of its hinge angle θ */
@@ -59,7 +59,7 @@ typedef struct {
   double plate_chord;        /* c (m): hinge at body x = 0, free edge at x = c */
   double plate_mass_folded, plate_mass_open, plate_force_folded;  /* pair factors */
   const int* joint_slot;     /* (njnt,) slot of a limited joint (shaft end stop) in stop, or -1 */
-  /* the servo drive's soft travel limit (duck_env.servo.travel_limited_command) */
+  /* the servo drive's soft travel limit (duck_env.physics.servo.travel_limited_command) */
   const int* power_qpos;     /* (npower,) qpos address of each powered shaft's angle */
   double travel_deceleration;  /* a (rad/s²); 0: off */
   double travel_time;        /* T (s): the limit ends linearly, as d/T */
@@ -67,7 +67,7 @@ typedef struct {
   double travel_torque_limit;  /* τ_s (N·m) */
   double travel_back_emf;    /* τ_s/ω0 (N·m per rad/s) */
   double travel_low, travel_high;  /* end stops (rad) */
-  /* the per-simulation parameter channel (duck_env.parameters): row i of params is
+  /* the per-simulation parameter channel (duck_env.vehicle.parameters): row i of params is
      simulation i's, nparam columns in DUCK_PARAMETERS order */
   int nparam;
   const double* params;
@@ -83,7 +83,7 @@ typedef struct {
   const double* gravity;     /* (3,) world (m/s²), as the NumPy tables hold it */
 } duck_tables;
 
-/* Columns of a parameter row, in duck_env.parameters.NAMES order (checked at load). */
+/* Columns of a parameter row, in duck_env.vehicle.parameters.NAMES order (checked at load). */
 #define DUCK_PARAMETERS(X) \
   X(current_x) X(current_y) X(current_z) X(density_ratio) X(drag_scale) \
   X(added_mass_scale) X(supply_voltage) X(fin_mass_scale)
@@ -120,7 +120,7 @@ typedef struct {
 
 #define ERROR_SIZE 256
 #define DIVERGED 1
-#define MAX_ANGLE 3.141592653589793  /* rad; duck_env.records.MAX_ANGLE */
+#define MAX_ANGLE 3.141592653589793  /* rad; duck_env.physics.records.MAX_ANGLE */
 #define MUJOCO_ERROR 2
 
 /* MuJoCo reports fatal errors (e.g. an arena overflow) through mju_user_error, whose
@@ -212,7 +212,7 @@ static double sign(double x) { return (x > 0.0) - (x < 0.0); }
 
 /* Water loads of one simulation after mj_step1: writes qfrc_applied, adds the added mass
    and h·D to d->M. jac (B,nv,6), drag/buoy/bias (B,6) and scale (B) receive the per-body
-   state. The plate model's pieces follow duck_env.hydro (plate_factors, plate_munk_couple,
+   state. The plate model's pieces follow duck_env.physics.hydro (plate_factors, plate_munk_couple,
    drag_point_forces) term by term. */
 static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const double* prm,
                         double* jac, double* drag, double* buoy, double* bias, double* scale) {
@@ -375,7 +375,7 @@ static void water_loads(const duck_tables* t, const mjModel* m, mjData* d, const
       }
   }
 
-  /* the extra fin mass (duck_env.hydro.extra_fin_mass_loads): Δ R_m in the inertia, and
+  /* the extra fin mass (duck_env.physics.hydro.extra_fin_mass_loads): Δ R_m in the inertia, and
      the wrench Δ(−(R α + ξ ×* R ξ) + [c × f_g, f_g]), f_g = m Rᵀ g, on the absolute motion */
   if (extra_mass) {
     const double* g = t->gravity;
@@ -461,7 +461,7 @@ static int state_is_sane(const duck_tables* t, const mjModel* m, const mjData* d
   return 1;
 }
 
-/* Thrust of each fin pair and the hull's axial drag, as duck_env.diagnostics.fin_thrust
+/* Thrust of each fin pair and the hull's axial drag, as duck_env.physics.forces.fin_thrust
    and hull_axial_drag compute them: the fin's drag plus its added-mass reaction
    bias - f·S·Y·q̈ (with this substep's q̈; f the fin pairs' factor), in world axes, along the hull's x axis. */
 static void read_forces(const duck_tables* t, const mjData* d, const double* jac,
@@ -529,7 +529,7 @@ static void snapshot(const duck_tables* t, const mjModel* m, mjData* d,
 }
 
 /* The drive's command for substep: the caller's `command`, capped near the end stops
-   (duck_env.servo.travel_limited_command, same operations in the same order). */
+   (duck_env.physics.servo.travel_limited_command, same operations in the same order). */
 static void limit_travel(const duck_tables* t, mjData* d, const double* command,
                          const double* prm) {
   const double supply = prm[P_supply_voltage];  /* the applied command is a voltage ratio */
@@ -831,7 +831,7 @@ int duck_mujoco_version(void) { return mjVERSION_HEADER; }
 int duck_sizeof_tables(void) { return (int)sizeof(duck_tables); }
 int duck_sizeof_outputs(void) { return (int)sizeof(duck_outputs); }
 
-/* The structs' fields in order, for duck_env/kernel.py to check its ctypes mirrors field
+/* The structs' fields in order, for duck_env/physics/kernel.py to check its ctypes mirrors field
    by field (name and offset), not only by size. A field added to a struct but not here
    changes the size; one added here but not in kernel.py, or reordered, changes a name or
    an offset: either way the kernel is refused instead of reading the wrong memory. */
@@ -879,5 +879,5 @@ int duck_field(int which, int i, const char** name, long* offset) {
   return count;
 }
 int duck_error_size(void) { return ERROR_SIZE; }
-/* StepOutputs.status codes (duck_env.records, checked at load): 0 DIVERGED, 1 MUJOCO_ERROR */
+/* StepOutputs.status codes (duck_env.physics.records, checked at load): 0 DIVERGED, 1 MUJOCO_ERROR */
 int duck_status(int which) { return which == 0 ? DIVERGED : which == 1 ? MUJOCO_ERROR : -1; }

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from duck_env.records import DIVERGENCE_SPEED
+from duck_env.physics.records import DIVERGENCE_SPEED
 
 # Name -> (start, stop) in the observation without the hull position; with it, add 3.
 LAYOUT = {
