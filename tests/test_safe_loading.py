@@ -69,6 +69,19 @@ def test_a_planted_pickle_beside_the_safe_files_is_never_loaded(tmp_path):
     assert marker.read_text() == "ran"  # ...but it ran: the threat the safe format avoids
 
 
+def test_the_committed_gaits_load_as_pickles_without_the_warning(monkeypatch):
+    """The pickle warning is for models from elsewhere: a committed gait of the agents
+    package (agents/pretrained) loads from its pickles (safe=False) without it."""
+    from agents.policies import loading
+
+    monkeypatch.setattr(loading, "_warned", set())  # as if no file had been warned about
+    env = gym.make("duck_env/DuckSwim-v1")
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        load_policy(PRETRAINED / "ppo_duckswim_v1", env, safe=False)
+    assert not [w for w in record if "unpickles it" in str(w.message)]
+
+
 def test_a_planted_weights_file_is_refused(tmp_path):
     """Security: policy.pt is read with torch.load(weights_only=True), whose restricted
     unpickler refuses anything but tensors: a payload there raises and does not run."""

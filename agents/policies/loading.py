@@ -85,7 +85,7 @@ def _locate(path: Path) -> tuple[Path, Path | None, Path | None]:
     return model, vecnorm, config if config.exists() else None
 
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parents[1]  # agents/: its committed gaits are trusted
 _warned: set[Path] = set()
 
 
