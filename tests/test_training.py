@@ -18,8 +18,10 @@ from agents.training.config import learning_rate_schedule, resolve_config  # noq
 from agents.training.run_files import latest_checkpoint, read_eval_log  # noqa: E402
 
 ENV_ID = "duck_env:duck_env/DuckSwim-v0"
-# A few thousand steps on 2-s episodes: enough to exercise every callback.
-SMOKE = ["--eval-freq", "1000", "--eval-episodes", "1", "--checkpoint-freq", "1000",
+# A few thousand steps on 2-s episodes: enough to exercise every callback; on the zoo
+# preset's 4 envs (dummy VecEnv: single envs in this process)
+SMOKE = ["--preset", "zoo", "--eval-freq", "1000", "--eval-episodes", "1",
+         "--checkpoint-freq", "1000",
          "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
          "--set", "eval.final_episodes=1"]
 
@@ -31,7 +33,7 @@ def test_config_precedence(tmp_path):
     cfg = resolve_config(None, path, {"seed": 3}, ["hyperparams.n_steps=256",
                                                    "env_kwargs.config.rho=1025"])
     assert cfg["hyperparams"]["n_steps"] == 256
-    assert cfg["hyperparams"]["gamma"] == 0.9999  # zoo default kept
+    assert cfg["hyperparams"]["gamma"] == 0.99  # the fast preset's default kept
     assert cfg["seed"] == 3 and cfg["env_kwargs"]["ctrl_cost_weight"] == 0.01
     assert cfg["env_kwargs"]["config"] == {"rho": 1025}
     assert resolve_config("sac")["hyperparams"]["learning_starts"] == 10_000
@@ -248,7 +250,7 @@ def test_runs_killed_at_random_moments_resume_and_keep_their_time(tmp_path):
             "--hp", "n_steps=256", "--hp", "batch_size=128", "--no-final-eval",
             "--checkpoint-freq", "500", "--eval-freq", "2000", "--eval-episodes", "1",
             "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
-            "--n-envs", "2"]
+            "--n-envs", "2", "--preset", "zoo"]
     rng = np.random.default_rng(0)
     steps_seen = [0]
     for attempt in range(3):
@@ -354,10 +356,11 @@ def test_a_clone_of_the_steering_baseline_acts_as_it_does(tmp_path):
 
 def test_task_envs_get_their_own_hyperparameter_defaults():
     """Config precedence: a task env's defaults (gamma 0.99, gae_lambda 0.95) sit above the
-    algorithm's and below every explicit setting."""
-    heading = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"})
+    preset's (the zoo's 0.9999 and 0.98) and below every explicit setting."""
+    heading = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"},
+                             preset="zoo")
     assert (heading["hyperparams"]["gamma"], heading["hyperparams"]["gae_lambda"]) == (0.99, 0.95)
-    assert resolve_config("ppo")["hyperparams"]["gamma"] == 0.9999
+    assert resolve_config("ppo", preset="zoo")["hyperparams"]["gamma"] == 0.9999
     explicit = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"},
-                              assignments=["hyperparams.gamma=0.999"])
+                              assignments=["hyperparams.gamma=0.999"], preset="zoo")
     assert explicit["hyperparams"]["gamma"] == 0.999

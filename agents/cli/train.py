@@ -1,11 +1,13 @@
 """``duck-train``: train a DuckSwim gait (v1 by default) with PPO (default) or SAC, then
 compare it with the paper's drive (t0 = 1 s).
 
-Defaults (see ``agents/training/config.py``) follow rl-baselines3-zoo's PPO Swimmer settings
-(VecNormalize, 4 envs × 1024 steps, gamma 0.9999) for 1 M steps. Precedence: algorithm
-defaults < ``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
+PPO's defaults are the ``fast`` preset (``agents/training/presets.py``: 64 native envs ×
+64 steps, KL-adaptive learning rate, 400k steps); ``--preset zoo`` gives rl-baselines3-zoo's
+PPO Swimmer settings (4 envs × 1024 steps, gamma 0.9999, 1 M steps). Precedence: preset <
+``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
 
-    duck-train                                         # 1 M PPO steps, the defaults
+    duck-train                                         # 400k PPO steps, the fast preset
+    duck-train --preset zoo                            # the zoo's Swimmer settings, 1 M steps
     DUCK_ENV_BACKEND=numpy duck-train                  # on the NumPy reference path
     duck-train --total-timesteps 100000 --hp learning_rate=3e-4 --hp n_epochs=5
     duck-train --algo sac --total-timesteps 200000
@@ -35,6 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--algo", choices=("ppo", "sac"), default=None,
                         help="algorithm (default: the YAML's, else ppo)")
+    parser.add_argument("--preset", choices=("fast", "zoo"), default=None,
+                        help="PPO settings: fast (default) or zoo (rl-baselines3-zoo's "
+                             "Swimmer settings)")
     parser.add_argument("--engine", choices=("sb3", "rllib"), default="sb3",
                         help="sb3 (default) or rllib: PPO on a Ray cluster, with its own "
                              "options (duck-train --engine rllib --help)")
@@ -90,7 +95,7 @@ def resolved_config(args: argparse.Namespace) -> dict:
         overrides.setdefault("eval", {})["episodes"] = args.eval_episodes
     assignments = ([f"hyperparams.{a}" for a in args.hp] + [f"env_kwargs.{a}" for a in args.env]
                    + list(args.set))
-    return resolve_config(args.algo, args.config, overrides, assignments)
+    return resolve_config(args.algo, args.config, overrides, assignments, preset=args.preset)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.utils import ConstantSchedule
 
 from agents.training.run_files import (
     append_eval_log,
@@ -42,16 +43,20 @@ class DistanceEvalCallback(EvalCallback):
         super().__init__(*args, **kwargs)
         self.csv_path, self.t0 = Path(csv_path), t0
         self._distances: list[float] = []
+        self.last_mean_distance: float | None = None  # m, of the newest evaluation
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
         super()._log_success_callback(locals_, globals_)
         if locals_["done"]:
             # The hull starts at x = 0; the final step's info holds its end position.
             self._distances.append(float(locals_["info"]["x_position"]))
-            self.logger.record("eval/distance_30s", float(np.mean(self._distances)))
+            self.last_mean_distance = float(np.mean(self._distances))
+            self.logger.record("eval/distance_30s", self.last_mean_distance)
 
     def _on_step(self) -> bool:
         self._distances = []
+        # the distances are collected while the parent evaluates, before it calls its
+        # callback_after_eval: compute their mean as they come (_log_success_callback)
         keep_going = super()._on_step()
         if self._distances:
             returns = self.evaluations_results[-1] if self.evaluations_results else [
@@ -125,3 +130,66 @@ class SessionClock(BaseCallback):
             record_session(self.run_dir, self.session(False))
             self._last = time.time()
         return True
+
+
+class KLAdaptiveLearningRate(BaseCallback):
+    """rsl_rl's adaptive learning rate for PPO (Rudin et al. 2021, legged_gym): after each
+    update, divide the learning rate by ``factor`` if the update's KL divergence (SB3's
+    ``train/approx_kl``, the last epoch's mean) exceeded twice ``target_kl``, multiply it by
+    ``factor`` if it stayed under half of it; kept within [``min_lr``, ``max_lr``]. The new
+    rate holds for the next update (:class:`~stable_baselines3.common.utils.ConstantSchedule`
+    replaces the model's schedule)."""
+
+    def __init__(self, target_kl: float, min_lr: float = 1e-5, max_lr: float = 1e-2,
+                 factor: float = 1.5):
+        super().__init__()
+        for name, value in (("target_kl", target_kl), ("min_lr", min_lr),
+                            ("max_lr", max_lr)):
+            if not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"adaptive_lr.{name} must be > 0, got {value!r}")
+        if not min_lr <= max_lr:
+            raise ValueError(f"adaptive_lr.min_lr ({min_lr}) must be <= max_lr ({max_lr})")
+        if not (isinstance(factor, (int, float)) and factor > 1):
+            raise ValueError(f"adaptive_lr.factor must be > 1, got {factor!r}")
+        self.target_kl, self.min_lr, self.max_lr = float(target_kl), float(min_lr), float(max_lr)
+        self.factor = float(factor)
+
+    def _on_rollout_start(self) -> None:
+        # SB3 dumps its logger before train(), so the last update's KL is still recorded
+        kl = self.model.logger.name_to_value.get("train/approx_kl")
+        if kl is None:
+            return
+        rate = self.model.lr_schedule(self.model._current_progress_remaining)
+        if kl > 2.0 * self.target_kl:
+            rate /= self.factor
+        elif kl < 0.5 * self.target_kl:
+            rate *= self.factor
+        self.model.lr_schedule = ConstantSchedule(min(max(rate, self.min_lr), self.max_lr))
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class StopOnBudget(BaseCallback):
+    """Run after each evaluation (``EvalCallback(callback_after_eval=...)``): stop the run
+    once the evaluation's mean 30-s distance reaches ``distance`` (m) or the run has taken
+    ``wall_s`` seconds (a wall-time budget, as for SAC and TD3 in the benchmark)."""
+
+    def __init__(self, distance: float | None = None, wall_s: float | None = None):
+        super().__init__()
+        for name, value in (("distance", distance), ("wall_s", wall_s)):
+            if value is not None and not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"stop.{name} must be null or > 0, got {value!r}")
+        self.distance, self.wall_s = distance, wall_s
+        self._start = time.time()
+
+    def _on_training_start(self) -> None:
+        self._start = time.time()
+
+    def _on_step(self) -> bool:
+        parent = self.parent
+        reached = (self.distance is not None and parent is not None
+                   and getattr(parent, "last_mean_distance", None) is not None
+                   and parent.last_mean_distance >= self.distance)
+        spent = self.wall_s is not None and time.time() - self._start >= self.wall_s
+        return not (reached or spent)

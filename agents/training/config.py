@@ -13,12 +13,16 @@ The run is described by one nested config (a dict, written to ``<run>/config.yam
   a linear decay as in rl-baselines3-zoo);
 * ``env_kwargs``: ``gymnasium.make`` keyword arguments of the env; ``config`` may be a
   nested dict of :class:`duck_env.DuckConfig` fields (``{mechanism: {torque_limit: 2.0}}``);
-* ``eval``: ``freq`` (env steps), ``episodes``, ``final_episodes``; ``checkpoint_freq``
-  (env steps).
+* ``eval``: ``freq`` (env steps), ``episodes`` (run side by side in one native vector env),
+  ``final_episodes``; ``checkpoint_freq`` (env steps);
+* ``preset`` (PPO: ``fast`` or ``zoo``, :mod:`agents.training.presets`),
+  ``stagger_episodes`` (the first episodes cut at staggered lengths, native VecEnv) and
+  ``adaptive_lr`` (null, or ``{target_kl, min_lr, max_lr}``: the KL-adaptive learning
+  rate).
 
-Defaults start from rl-baselines3-zoo's PPO Swimmer settings (a MuJoCo swimmer with a
-similarly small, slow forward reward): VecNormalize, gamma 0.9999, gae_lambda 0.98,
-learning rate 6e-4, batch 256, 4 envs × 1024 steps per update, 1 M steps.
+PPO's defaults are the ``fast`` preset (64 envs × 64 steps, KL-adaptive learning rate,
+400k steps); ``preset: zoo`` gives rl-baselines3-zoo's PPO Swimmer settings, the defaults
+before (4 envs × 1024 steps, gamma 0.9999, 1 M steps).
 
 Its resolution (:func:`resolve_config`): the algorithm's defaults < the env's
 (:data:`ENV_DEFAULTS`) < a YAML file < overrides < ``a.b=v`` assignments.
@@ -36,6 +40,8 @@ from typing import Any
 import yaml
 
 import duck_env
+from agents.training.presets import DEFAULT_PRESET
+from agents.training.presets import preset as preset_fragment
 from agents.training.run_files import MODEL_FILE
 from agents.training.settings import (
     as_number,
@@ -61,24 +67,18 @@ COMMON_DEFAULTS: dict[str, Any] = {
     # warm start: a policy folder (model.zip + vecnormalize.pkl) whose weights and
     # observation statistics the run starts from (rl-zoo's --trained-agent); null: fresh
     "init_from": None,
+    # cut the envs' first episodes at staggered lengths (native VecEnv only)
+    "stagger_episodes": False,
+    # null, or {target_kl, min_lr, max_lr}: rsl_rl's KL-adaptive learning rate (PPO)
+    "adaptive_lr": None,
+    "preset": None,  # PPO: the preset the defaults came from
+    # null, or {distance: m, wall_s: s}: stop at the first evaluation past either
+    "stop": None,
 }
 
 ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
-    # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer: normalize, n_envs 4, n_steps 1024,
-    # batch_size 256, gamma 0.9999, gae_lambda 0.98, learning_rate 6e-4 (1 M steps).
-    "ppo": {
-        "hyperparams": {
-            "policy": "MlpPolicy",
-            "n_steps": 1024,
-            "batch_size": 256,
-            "gamma": 0.9999,
-            "gae_lambda": 0.98,
-            "learning_rate": 6e-4,
-            "n_epochs": 10,
-            "ent_coef": 0.0,
-            "clip_range": 0.2,
-        },
-    },
+    # PPO's defaults are a preset's (agents.training.presets: fast by default, or zoo)
+    "ppo": {},
     # SB3/zoo SAC MuJoCo settings (zoo's Swimmer SAC also uses gamma 0.9999). One gradient
     # step per env step makes SAC ~10x slower per step than PPO on CPU.
     "sac": {
@@ -109,12 +109,19 @@ def _merge(base: dict, override: dict) -> dict:
     return out
 
 
-def default_config(algo: str = "ppo") -> dict[str, Any]:
-    """The full default config of ``algo`` (``ppo`` or ``sac``)."""
+def default_config(algo: str = "ppo", preset: str | None = None) -> dict[str, Any]:
+    """The full default config of ``algo`` (``ppo`` or ``sac``); PPO's from ``preset``
+    (:data:`agents.training.presets.PRESETS`, default ``fast``)."""
     algo = algo.lower()
     if algo not in ALGO_DEFAULTS:
         raise ValueError(f"algo={algo!r} is not one of {sorted(ALGO_DEFAULTS)}")
-    return _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
+    config = _merge({"algo": algo, **COMMON_DEFAULTS}, ALGO_DEFAULTS[algo])
+    if algo == "ppo":
+        name = preset or DEFAULT_PRESET
+        config = _merge(config, {**preset_fragment(name), "preset": name})
+    elif preset is not None:
+        raise ValueError(f"preset={preset!r}: presets are PPO settings, not {algo}'s")
+    return config
 
 
 # Per-env defaults over the algorithm's. The tasks' rewards are dense and their episodes
@@ -131,8 +138,10 @@ def resolve_config(
     yaml_path: str | os.PathLike | None = None,
     overrides: dict[str, Any] | None = None,
     assignments: list[str] | None = None,
+    preset: str | None = None,
 ) -> dict[str, Any]:
-    """Defaults of the algorithm < the env's (:data:`ENV_DEFAULTS`) < YAML file <
+    """Defaults of the algorithm (PPO: of ``preset``, else the file's or the overrides'
+    ``preset``, else ``fast``) < the env's (:data:`ENV_DEFAULTS`) < YAML file <
     ``overrides`` (nested dict) < ``a.b=v``."""
     file_cfg: dict[str, Any] = {}
     if yaml_path is not None:
@@ -141,7 +150,11 @@ def resolve_config(
             raise ValueError(f"{yaml_path}: expected a mapping at the top level")
         file_cfg = numbers_in(file_cfg)  # 1e-3 is a string to YAML 1.1
     chosen = algo or file_cfg.get("algo") or "ppo"
-    config = default_config(chosen)
+    if "command" in file_cfg and "preset" not in file_cfg and chosen.lower() == "ppo":
+        # a run's config.yaml written before presets existed: it trained on the zoo's
+        file_cfg["preset"] = "zoo"
+    preset = preset or (overrides or {}).get("preset") or file_cfg.get("preset")
+    config = default_config(chosen, preset)
     # the env's own defaults (as the zoo keeps hyperparameters per env), below the file's
     env_id = (overrides or {}).get("env_id") or file_cfg.get("env_id") or config["env_id"]
     config = _merge(config, ENV_DEFAULTS.get(env_id, {}))
@@ -167,6 +180,26 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
         raise ValueError(
             f"vec_env must be 'subproc', 'dummy' or 'native', got {config['vec_env']!r}"
         )
+    stagger = config.get("stagger_episodes", False)  # a run from before it has none
+    if not isinstance(stagger, bool):
+        raise ValueError(f"stagger_episodes must be true or false, got {stagger!r}")
+    if stagger and (config["vec_env"] != "native" or config.get("clock_period") is not None):
+        raise ValueError(f"stagger_episodes needs the native VecEnv (vec_env 'native', no "
+                         f"clock_period), got vec_env {config['vec_env']!r}, clock_period "
+                         f"{config.get('clock_period')!r}: set stagger_episodes=false")
+    adaptive = config.get("adaptive_lr")
+    if adaptive is not None:
+        if config["algo"] != "ppo" or not isinstance(adaptive, dict):
+            raise ValueError(f"adaptive_lr must be null or, for PPO, a mapping of target_kl, "
+                             f"min_lr, max_lr; got {adaptive!r}")
+        unknown = set(adaptive) - {"target_kl", "min_lr", "max_lr", "factor"}
+        if unknown:
+            raise ValueError(f"adaptive_lr: unknown keys {sorted(unknown)} (allowed: "
+                             f"target_kl, min_lr, max_lr, factor)")
+    stop = config.get("stop")
+    if stop is not None and not (isinstance(stop, dict) and set(stop) <= {"distance", "wall_s"}):
+        raise ValueError(f"stop must be null or a mapping of distance (m) and wall_s (s), "
+                         f"got {stop!r}")
     period = config.get("clock_period")
     if period is not None and not (isinstance(period, (int, float)) and period > 0):
         raise ValueError(f"clock_period must be null or > 0, got {period!r}")

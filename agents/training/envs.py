@@ -42,8 +42,10 @@ def vec_env_kind(config: dict[str, Any]) -> str:
     return config["vec_env"]
 
 
-def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None):
-    """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``."""
+def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | None = None,
+                 *, stagger: bool = False):
+    """The (un-normalized) VecEnv of ``config``: ``n_envs`` workers of ``kind``;
+    ``stagger``: the native envs' first episodes cut at staggered lengths (training)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     n_envs = config["n_envs"] if n_envs is None else n_envs
@@ -57,6 +59,7 @@ def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | 
         from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
         return VecMonitor(DuckSwimSB3VecEnv(n_envs, env_id=config["env_id"],
+                                            stagger_episodes=stagger,
                                             **build_env_kwargs(config["env_kwargs"])))
     if kind == "subproc" and n_envs > 1:
         # One BLAS/OpenMP thread per worker: NumPy's small matrix ops oversubscribe 2 cores.

@@ -21,9 +21,16 @@ class DuckSwimSB3VecEnv(VecEnv):
     episode's first, and the final one is in ``infos[i]["terminal_observation"]``.
     ``env_id`` names the registered duck_env task (its ``vector_entry_point`` is built);
     keyword arguments go to that vector env.
+
+    ``stagger_episodes``: after each :meth:`reset`, sub-env ``i``'s first episode is cut
+    (truncated, so PPO bootstraps it) after ``T - i T / n`` steps of a ``T``-step episode,
+    so that the sub-envs' episodes start at evenly spread moments (legged_gym's random
+    initial episode length). Without it all sub-envs start, and restart, at once: one
+    update in every ``T / n_steps`` then holds nothing but starts from rest.
     """
 
-    def __init__(self, num_envs: int, env_id: str = duck_env.ENV_ID, **env_kwargs: Any):
+    def __init__(self, num_envs: int, env_id: str = duck_env.ENV_ID, *,
+                 stagger_episodes: bool = False, **env_kwargs: Any):
         if env_kwargs.get("autoreset_mode", "NextStep") not in ("NextStep",
                                                                AutoresetMode.NEXT_STEP):
             # the adapter resets finished sub-envs itself (reset_at), SB3's way
@@ -35,8 +42,15 @@ class DuckSwimSB3VecEnv(VecEnv):
         # the registered kwargs first (a task's), as gymnasium.make_vec merges them
         self.venv = vector_env(num_envs=num_envs, **{**copy.deepcopy(spec.kwargs), **env_kwargs})
         self._actions: np.ndarray | None = None
+        self.stagger_episodes = bool(stagger_episodes)
+        # steps left in each sub-env's shortened first episode (none: no cut pending)
+        self._cut_in: np.ndarray | None = None
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
+
+    def episode_steps(self) -> int:
+        """Control steps of a full episode (its time limit)."""
+        return int(round(self.venv.episode_seconds / self.venv.dt))
 
     def reset(self) -> np.ndarray:
         seeds = [s for s in self._seeds]
@@ -44,6 +58,10 @@ class DuckSwimSB3VecEnv(VecEnv):
         self.reset_infos = self._split(info)
         self._reset_seeds()
         self._reset_options()
+        if self.stagger_episodes:
+            steps = self.episode_steps()
+            self._cut_in = np.array([steps - (i * steps) // self.num_envs
+                                     for i in range(self.num_envs)])
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -51,6 +69,9 @@ class DuckSwimSB3VecEnv(VecEnv):
 
     def step_wait(self):
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        if self._cut_in is not None:
+            self._cut_in -= 1
+            truncated = truncated | (self._cut_in <= 0)
         infos = self._split(info)
         done = terminated | truncated
         ids = np.flatnonzero(done)
@@ -59,11 +80,17 @@ class DuckSwimSB3VecEnv(VecEnv):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             obs = self.venv.reset_at(ids)
+            if self._cut_in is not None:
+                self._cut_in[ids] = np.iinfo(np.int64).max  # later episodes run in full
         return obs, rewards.astype(np.float32), done, infos
 
     def _split(self, info: dict[str, Any]) -> list[dict[str, Any]]:
         keys = [k for k in info if not k.startswith("_")]
-        return [{k: info[k][i] for k in keys} for i in range(self.num_envs)]
+        # one pass per entry (list() yields what info[k][i] would), then one dict per env
+        if not keys:
+            return [{} for _ in range(self.num_envs)]
+        columns = [list(info[k]) for k in keys]
+        return [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
 
     # attribute access: every sub-env shares one DuckSwimVectorEnv
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:

@@ -47,6 +47,14 @@ from agents.training.run_files import (
 from agents.training.settings import build_env_kwargs
 
 
+def eval_config(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` for the evaluation env: on the native VecEnv its few vehicles run on one
+    kernel thread (measured: 3 vehicles step 14 % faster on one thread than on two)."""
+    if vec_env_kind(config) != "native" or "num_threads" in config["env_kwargs"]:
+        return config
+    return {**config, "env_kwargs": {**config["env_kwargs"], "num_threads": 1}}
+
+
 def _algo_class(algo: str):
     from stable_baselines3 import PPO, SAC
 
@@ -128,11 +136,14 @@ def train(
     if gamma is not None:
         norm["gamma"] = gamma
 
-    venv = make_vec_env(config)
+    venv = make_vec_env(config, stagger=config.get("stagger_episodes", False))
     # SB3 syncs VecNormalize statistics along identical wrapper chains: the eval env must
-    # be of the same kind as the training env when that adds a VecMonitor (native).
+    # be of the same kind as the training env when that adds a VecMonitor (native). A
+    # native eval env runs its episodes side by side, one vehicle each: one kernel call
+    # and one policy call per step for all of them.
     eval_kind = "native" if vec_env_kind(config) == "native" else "dummy"
-    eval_venv = make_vec_env(config, n_envs=1, kind=eval_kind)
+    eval_venv = make_vec_env(eval_config(config), n_envs=config["eval"]["episodes"]
+                             if eval_kind == "native" else 1, kind=eval_kind)
     eval_venv.seed(config["seed"] + 10_000)
     if use_norm:
         eval_venv = VecNormalize(eval_venv, training=False, **{**norm, "norm_reward": False})
@@ -160,8 +171,10 @@ def train(
     from agents.training.callbacks import (
         Checkpoint,
         DistanceEvalCallback,
+        KLAdaptiveLearningRate,
         SavePolicyDir,
         SessionClock,
+        StopOnBudget,
     )
 
     t0 = time.time()
@@ -190,6 +203,7 @@ def train(
         verbose=verbose,
         csv_path=run_dir / EVAL_LOG,
         t0=t0,
+        callback_after_eval=StopOnBudget(**config["stop"]) if config.get("stop") else None,
     )
     if ckpt is not None:
         _rewind_eval_logs(run_dir, eval_cb, int(model.num_timesteps))
@@ -206,7 +220,9 @@ def train(
         model.learn(
             total_timesteps=remaining,
             callback=[checkpoint_cb, eval_cb,
-                      SessionClock(run_dir, session, checkpoint_cb.save_freq)],
+                      SessionClock(run_dir, session, checkpoint_cb.save_freq),
+                      *([KLAdaptiveLearningRate(**config["adaptive_lr"])]
+                        if config.get("adaptive_lr") else [])],
             tb_log_name=algo.upper(),
             reset_num_timesteps=ckpt is None,
             progress_bar=progress_bar,

@@ -1,4 +1,4 @@
-# rl-baselines3-zoo hyperparameters for every duck_env env: duck-train's PPO defaults
+# rl-baselines3-zoo hyperparameters for every duck_env env: `duck-train --preset zoo`
 # (the zoo's Swimmer-v5 settings). Use with the zoo's own commands:
 #   python -m rl_zoo3.train --algo ppo --env duck_env/DuckSwim-v1 --gym-packages duck_env \
 #       --conf-file agents/training/zoo/ppo.yml

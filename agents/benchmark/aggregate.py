@@ -1,0 +1,259 @@
+"""Aggregate a multi-seed training benchmark with rliable: IQM and 95 % stratified-bootstrap
+confidence intervals, performance profiles, learning curves with bands.
+
+Reads the folder :func:`agents.benchmark.runs.run_benchmark` writes (``runs.json`` and one
+``raw/<run>.csv`` per run) and writes ``summary.json``, ``summary.md``,
+``learning_curves.png`` (the task's metric against env steps and against wall seconds) and
+``performance_profile.png``. With 5 seeds, the IQM is the mean of the middle three.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import warnings
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+BOOTSTRAP_REPS = 2000  # rliable's default for profiles; enough for a 95 % CI of 5 runs
+BOOTSTRAP_SEED = 0  # the CIs are reproducible
+
+
+def read_runs(folder: str | Path) -> list[dict[str, Any]]:
+    """The runs of a benchmark folder, each with its evaluation rows under ``"rows"``
+    (``env_steps``, ``wall_s``, ``return``, ``metric``; floats)."""
+    folder = Path(folder)
+    runs = json.loads((folder / "runs.json").read_text())["runs"]
+    for run in runs:
+        with open(folder / run["raw_csv"], newline="") as handle:
+            run["rows"] = [{key: float(value) for key, value in row.items()}
+                           for row in csv.DictReader(handle)]
+        if not run["rows"]:
+            raise ValueError(f"{run['raw_csv']}: no evaluation rows")
+    return runs
+
+
+def group_key(run: dict[str, Any]) -> str:
+    """``"<label> on <env>"``: the runs of one setting on one env, over seeds."""
+    return f"{run['label']} on {run['env_id'].split('/')[-1]}"
+
+
+def interval_estimate(scores: np.ndarray) -> tuple[float, float, float]:
+    """IQM of ``scores`` (runs,) and its 95 % stratified-bootstrap CI (rliable)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    with warnings.catch_warnings():  # arch's notice about rliable's RandomState
+        warnings.simplefilter("ignore", FutureWarning)
+        point, interval = rly.get_interval_estimates(
+            {"x": np.asarray(scores, dtype=float).reshape(-1, 1)},
+            lambda matrix: np.array([metrics.aggregate_iqm(matrix)]),
+            reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def curve_grid(runs: list[dict[str, Any]], axis: str, points: int = 50) -> np.ndarray:
+    """A common grid over ``axis`` (``env_steps`` or ``wall_s``) up to the shortest run's
+    end, so every run has a value at every grid point."""
+    end = min(run["rows"][-1][axis] for run in runs)
+    start = max(run["rows"][0][axis] for run in runs)
+    return np.linspace(start, end, points) if end > start else np.array([end])
+
+
+def curves_on(runs: list[dict[str, Any]], axis: str, grid: np.ndarray) -> np.ndarray:
+    """(runs, 1, points): each run's metric interpolated on ``grid`` (rliable's layout:
+    runs × tasks × points)."""
+    values = [np.interp(grid, [row[axis] for row in run["rows"]],
+                        [row["metric"] for row in run["rows"]]) for run in runs]
+    return np.asarray(values)[:, None, :]
+
+
+def first_reaching(rows: list[dict[str, float]], threshold: float) -> dict[str, float] | None:
+    """The first evaluation row whose metric reaches ``threshold``; None if none does."""
+    return next((row for row in rows if row["metric"] >= threshold), None)
+
+
+def _median_range(values: list[float]) -> dict[str, float]:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    if not finite:
+        return {"median": math.nan, "min": math.nan, "max": math.nan, "n": 0}
+    return {"median": float(np.median(finite)), "min": float(min(finite)),
+            "max": float(max(finite)), "n": len(finite)}
+
+
+def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per group (setting × env): IQM [CI] of the final and best metric, and the median and
+    range of steps and wall seconds to the threshold, of env steps/s, and how many seeds
+    reached it."""
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for run in runs:
+        groups[group_key(run)].append(run)
+    summary = {}
+    for key, members in groups.items():
+        threshold = members[0]["threshold"]
+        finals = np.array([run["final"]["metric"] for run in members])
+        hits = [first_reaching(run["rows"], threshold) for run in members]
+        iqm, low, high = interval_estimate(finals)
+        summary[key] = {
+            "label": members[0]["label"], "env_id": members[0]["env_id"],
+            "metric": members[0]["metric"], "threshold": threshold,
+            "seeds": [run["seed"] for run in members],
+            "final_metric": {"iqm": iqm, "ci95": [low, high],
+                             **_median_range(list(finals))},
+            "reached": sum(hit is not None for hit in hits),
+            "steps_to_threshold": _median_range(
+                [hit["env_steps"] if hit else None for hit in hits]),
+            "wall_s_to_threshold": _median_range(
+                [hit["wall_s"] if hit else None for hit in hits]),
+            "env_steps_per_s": _median_range([run["env_steps_per_s"] for run in members]),
+            "per_seed": [{"seed": run["seed"], "final": run["final"], "last": run.get("last"),
+                          "steps_to_threshold": hit["env_steps"] if hit else None,
+                          "wall_s_to_threshold": hit["wall_s"] if hit else None,
+                          "env_steps_per_s": run["env_steps_per_s"]}
+                         for run, hit in zip(members, hits, strict=True)],
+        }
+    return summary
+
+
+def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
+    """The metric's IQM over seeds with its 95 % CI band, against env steps and against
+    wall seconds, one line per group."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import metrics
+
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for run in runs:
+        groups[group_key(run)].append(run)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for ax, axis, label in ((axes[0], "env_steps", "env steps"),
+                            (axes[1], "wall_s", "wall time (s)")):
+        for key, members in groups.items():
+            grid = curve_grid(members, axis)
+            scores = curves_on(members, axis, grid)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FutureWarning)
+                point, interval = rly.get_interval_estimates(
+                    {key: scores},
+                    lambda matrix: np.array([metrics.aggregate_iqm(matrix[..., i])
+                                             for i in range(matrix.shape[-1])]),
+                    reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+            (line,) = ax.plot(grid, point[key], label=f"{key} ({len(members)} seeds)")
+            ax.fill_between(grid, interval[key][0], interval[key][1], alpha=0.2,
+                            color=line.get_color())
+        threshold = runs[0]["threshold"]
+        ax.axhline(threshold, color="k", ls="--", lw=0.8,
+                   label=f"threshold {threshold:g} {runs[0]['metric_unit']}")
+        ax.set_xlabel(label)
+        ax.set_ylabel(f"{runs[0]['metric']} ({runs[0]['metric_unit']}), IQM and 95 % CI")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_performance_profile(runs: list[dict[str, Any]], path: str | Path) -> Path:
+    """Fraction of runs whose final metric exceeds τ, with 95 % CI bands (rliable)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    groups: dict[str, list[float]] = defaultdict(list)
+    for run in runs:
+        groups[group_key(run)].append(run["final"]["metric"])
+    scores = {key: np.asarray(values, dtype=float).reshape(-1, 1)
+              for key, values in groups.items()}
+    top = max(max(values) for values in groups.values())
+    taus = np.linspace(min(0.0, min(min(v) for v in groups.values())), top * 1.05, 101)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=BOOTSTRAP_REPS)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
+                                         xlabel=f"final {runs[0]['metric']} τ "
+                                                f"({runs[0]['metric_unit']})",
+                                         ylabel="fraction of runs above τ")
+    ax.legend(list(profiles), fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _fmt_range(stat: dict[str, float], digits: int = 0) -> str:
+    if not stat["n"]:
+        return "none"
+    return (f"{stat['median']:,.{digits}f} ({stat['min']:,.{digits}f}-"
+            f"{stat['max']:,.{digits}f})")
+
+
+def _fmt_or_dash(value: float | None, digits: int = 0) -> str:
+    return "-" if value is None else f"{value:,.{digits}f}"
+
+
+def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
+    """The benchmark's table: one row per setting × env, and the machine it ran on."""
+    lines = [
+        "| setting | env | seeds | final 30-s distance (m): IQM [95 % CI] | median (range) "
+        "| reached the threshold | env steps to it: median (range) | wall s to it: median "
+        "(range) | env steps/s: median (range) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for item in summary.values():
+        final = item["final_metric"]
+        lines.append(
+            f"| {item['label']} | {item['env_id'].split('/')[-1]} | {len(item['seeds'])} | "
+            f"{final['iqm']:.2f} [{final['ci95'][0]:.2f}, {final['ci95'][1]:.2f}] | "
+            f"{_fmt_range(final, 2)} | {item['reached']}/{len(item['seeds'])} | "
+            f"{_fmt_range(item['steps_to_threshold'])} | "
+            f"{_fmt_range(item['wall_s_to_threshold'], 1)} | "
+            f"{_fmt_range(item['env_steps_per_s'])} |")
+    lines += ["", "Per seed (the delivered gait, i.e. the best evaluation's policy, over the "
+              "seeded final episodes; `last`: the policy at the end of the budget):", "",
+              "| setting | seed | distance (m) | last (m) | depth change (m) | lateral drift (m) "
+              "| steps to threshold | wall s to threshold | env steps/s |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for item in summary.values():
+        for run in item["per_seed"]:
+            final, last = run["final"], run.get("last") or {"metric": math.nan}
+            lines.append(
+                f"| {item['label']} | {run['seed']} | {final['metric']:.2f} | "
+                f"{last['metric']:.2f} | {final['depth_change']:+.2f} | "
+                f"{final['lateral_drift']:+.2f} | {_fmt_or_dash(run['steps_to_threshold'])} | "
+                f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
+                f"{_fmt_or_dash(run['env_steps_per_s'])} |")
+    machine, versions = index.get("machine", {}), index.get("versions", {})
+    lines += ["", f"Machine: {machine.get('cpu')}, {machine.get('available_cpus')} CPUs, "
+              f"torch threads per run {machine.get('torch_threads')}; "
+              + ", ".join(f"{k} {v}" for k, v in versions.items()),
+              f"Threshold: {index.get('threshold')} m (1.5 × the paper's drive at t0 = 1 s). "
+              "Wall seconds count from the start of learning (after imports and set-up), "
+              "evaluations included."]
+    return "\n".join(lines) + "\n"
+
+
+def aggregate(folder: str | Path) -> dict[str, Any]:
+    """Write ``summary.json``, ``summary.md`` and the two plots into ``folder``."""
+    folder = Path(folder)
+    index = json.loads((folder / "runs.json").read_text())
+    runs = read_runs(folder)
+    summary = summarize(runs)
+    (folder / "summary.json").write_text(json.dumps(summary, indent=1))
+    (folder / "summary.md").write_text(markdown(summary, index))
+    plot_learning_curves(runs, folder / "learning_curves.png")
+    plot_performance_profile(runs, folder / "performance_profile.png")
+    return summary

@@ -1,0 +1,58 @@
+"""``duck-benchmark``: train settings × envs × seeds, then aggregate them with rliable.
+
+Examples::
+
+    duck-benchmark                                  # PPO fast and zoo, DuckSwim-v1, seeds 0-4
+    duck-benchmark --settings ppo-fast --seeds 0 1 --out results/try
+    duck-benchmark --aggregate-only --out results/benchmark   # redo summary and plots
+
+Writes into ``--out``: ``runs.json``, ``raw/<run>.csv`` (one row per evaluation: env steps,
+wall seconds, return, 30-s distance), ``summary.md`` / ``summary.json`` (IQM with 95 %
+stratified-bootstrap CIs, median and range, steps and seconds to 1.5× the paper's drive)
+and ``learning_curves.png`` / ``performance_profile.png``. A killed benchmark continues
+where it stopped when run again with the same ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import duck_env
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from agents.benchmark.runs import SETTINGS
+
+    parser = argparse.ArgumentParser(prog="duck-benchmark", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--settings", nargs="+", default=["ppo-fast", "ppo-zoo"],
+                        choices=sorted(SETTINGS), help="what to train (default: both)")
+    parser.add_argument("--env-ids", nargs="+", default=[duck_env.ENV_ID])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    parser.add_argument("--out", default="results/benchmark")
+    parser.add_argument("--set", action="append", default=[], metavar="DOTTED.KEY=VALUE",
+                        help="a duck-train config entry for every run, e.g. "
+                             "total_timesteps=8192; repeatable")
+    parser.add_argument("--final-episodes", type=int, default=10,
+                        help="seeded episodes scoring each run's gait (default 10)")
+    parser.add_argument("--aggregate-only", action="store_true",
+                        help="only redo summary and plots from the folder's runs")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    from agents.benchmark.aggregate import aggregate
+    from agents.benchmark.runs import run_benchmark
+
+    if args.final_episodes < 1:
+        raise SystemExit(f"--final-episodes must be >= 1, got {args.final_episodes}")
+    if not args.aggregate_only:
+        run_benchmark(args.settings, args.env_ids, args.seeds, args.out,
+                      assignments=args.set, final_episodes=args.final_episodes)
+    aggregate(args.out)
+    print(open(f"{args.out}/summary.md").read())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""Named PPO settings of ``duck-train`` (``--preset``): ``fast``, the default, and ``zoo``.
+
+* ``fast``: many envs, short unrolls, few large gradient steps (the structure of
+  legged_gym / rsl_rl and MuJoCo Playground, at this env's sample budget): 64 native envs ×
+  64 steps per update (4,096 samples), minibatch 1,024, 5 epochs, learning rate 1e-3
+  adapted to a KL divergence of 0.01 per update (rsl_rl's rule,
+  :class:`agents.training.callbacks.KLAdaptiveLearningRate`), gamma 0.99, gae_lambda 0.95,
+  max grad norm 1.0; the envs' first episodes are cut at staggered lengths so their resets
+  never fall in one update (legged_gym's random initial episode length); 400k steps.
+  Chosen by measurement (docs/training.md, the settings tried and rejected).
+* ``zoo``: rl-baselines3-zoo's PPO Swimmer settings, duck-train's defaults before: 4 envs ×
+  1024 steps, minibatch 256, 10 epochs, learning rate 6e-4, gamma 0.9999, gae_lambda 0.98,
+  1 M steps (``agents/training/zoo/ppo.yml`` for the zoo's own commands).
+
+A preset is a nested config fragment over :data:`agents.training.config.COMMON_DEFAULTS`;
+anything set after it (the env's defaults, a YAML file, flags) wins.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+DEFAULT_PRESET = "fast"
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "fast": {
+        "total_timesteps": 400_000,
+        "n_envs": 64,
+        "stagger_episodes": True,
+        "adaptive_lr": {"target_kl": 0.01, "min_lr": 1e-5, "max_lr": 1e-2},
+        "checkpoint_freq": 100_000,
+        # one episode per evaluation (a deterministic policy's episodes differ only by the
+        # ±1e-3 reset noise), the cheap in-training signal; the final comparison and the
+        # benchmark score 10 seeded episodes
+        "eval": {"freq": 20_000, "episodes": 1},
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "n_steps": 64,
+            "batch_size": 1024,
+            "n_epochs": 5,
+            "learning_rate": 1e-3,
+            "gamma": 0.99,
+            "gae_lambda": 0.95,
+            "max_grad_norm": 1.0,
+            "ent_coef": 0.0,
+            "clip_range": 0.2,
+        },
+    },
+    # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer (1 M steps).
+    "zoo": {
+        "total_timesteps": 1_000_000,
+        "n_envs": 4,
+        "stagger_episodes": False,
+        "adaptive_lr": None,
+        "checkpoint_freq": 50_000,
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "n_steps": 1024,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "gae_lambda": 0.98,
+            "learning_rate": 6e-4,
+            "n_epochs": 10,
+            "ent_coef": 0.0,
+            "clip_range": 0.2,
+        },
+    },
+}
+
+
+def preset(name: str) -> dict[str, Any]:
+    """The config fragment of preset ``name``; ``ValueError`` naming the known ones."""
+    if name not in PRESETS:
+        raise ValueError(f"preset={name!r} is not one of {sorted(PRESETS)}")
+    return PRESETS[name]

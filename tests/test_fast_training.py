@@ -1,0 +1,190 @@
+"""duck-train's fast preset and the multi-seed benchmark: presets, staggered first episodes,
+the KL-adaptive learning rate, stopping on a budget, and the benchmark's files and
+aggregation (a tiny configuration; the real figures come from ``duck-benchmark``)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from agents.training.callbacks import KLAdaptiveLearningRate  # noqa: E402
+from agents.training.config import resolve_config  # noqa: E402
+from agents.training.native_vec_env import DuckSwimSB3VecEnv  # noqa: E402
+
+
+def test_the_fast_preset_is_the_default_and_the_zoo_stays_reachable():
+    fast = resolve_config("ppo")
+    assert fast["preset"] == "fast" and fast["n_envs"] == 64
+    assert fast["hyperparams"]["n_steps"] == 64 and fast["hyperparams"]["gamma"] == 0.99
+    assert fast["stagger_episodes"] and fast["adaptive_lr"]["target_kl"] == 0.01
+    zoo = resolve_config("ppo", preset="zoo")
+    assert (zoo["n_envs"], zoo["hyperparams"]["n_steps"], zoo["hyperparams"]["gamma"],
+            zoo["total_timesteps"]) == (4, 1024, 0.9999, 1_000_000)
+    assert not zoo["stagger_episodes"] and zoo["adaptive_lr"] is None
+    # a preset named in a config (a written run's config.yaml) is honoured
+    assert resolve_config(None, overrides={"preset": "zoo"})["n_envs"] == 4
+    with pytest.raises(ValueError, match="preset='quick' is not one of"):
+        resolve_config("ppo", preset="quick")
+    with pytest.raises(ValueError, match="presets are PPO settings"):
+        resolve_config("sac", preset="zoo")
+    with pytest.raises(ValueError, match="stagger_episodes needs the native VecEnv"):
+        resolve_config("ppo", overrides={"vec_env": "dummy"})
+    with pytest.raises(ValueError, match="adaptive_lr: unknown keys"):
+        resolve_config("ppo", assignments=["adaptive_lr.target=0.02"])
+    with pytest.raises(ValueError, match="stop must be null or a mapping"):
+        resolve_config("ppo", assignments=["stop.steps=3"])
+
+
+def test_staggered_first_episodes_are_truncations_at_evenly_spread_lengths():
+    """legged_gym's random initial episode length, made even: of a T-step episode, sub-env
+    i's first one is cut after T - i T / n steps, as a truncation (PPO bootstraps it, so the
+    MDP is unchanged); every later episode runs the full T."""
+    env = DuckSwimSB3VecEnv(4, stagger_episodes=True, episode_seconds=0.2)  # T = 10 steps
+    steps = env.episode_steps()
+    assert steps == 10
+    env.seed(0)
+    env.reset()
+    ends: dict[int, list[int]] = {i: [] for i in range(4)}
+    for t in range(1, 31):
+        _, _, done, infos = env.step(np.zeros((4, 2), dtype=np.float32))
+        for i in np.flatnonzero(done):
+            assert infos[i]["TimeLimit.truncated"] is True
+            assert infos[i]["terminal_observation"].shape == (18,)
+            ends[int(i)].append(t)
+    first = [steps - (i * steps) // 4 for i in range(4)]  # 10, 8, 5, 3
+    for i in range(4):
+        assert ends[i][0] == first[i]
+        assert np.all(np.diff(ends[i]) == steps), ends[i]
+    plain = DuckSwimSB3VecEnv(4, episode_seconds=0.2)
+    plain.reset()
+    for _ in range(9):
+        assert not plain.step(np.zeros((4, 2), dtype=np.float32))[2].any()
+    assert plain.step(np.zeros((4, 2), dtype=np.float32))[2].all()  # all at once
+    env.close()
+    plain.close()
+
+
+def _fake_model(kl: float | None, rate: float):
+    from stable_baselines3.common.utils import ConstantSchedule
+
+    return SimpleNamespace(logger=SimpleNamespace(name_to_value={} if kl is None else
+                                                  {"train/approx_kl": kl}),
+                           lr_schedule=ConstantSchedule(rate), _current_progress_remaining=1.0)
+
+
+@pytest.mark.parametrize("kl, expected", [(0.05, 1e-3 / 1.5), (0.001, 1.5e-3), (0.01, 1e-3),
+                                          (None, 1e-3)])
+def test_kl_adaptive_learning_rate_follows_rsl_rls_rule(kl, expected):
+    """rsl_rl: KL above 2x its target divides the rate by 1.5, below half multiplies it;
+    in between (or before the first update) it stays."""
+    callback = KLAdaptiveLearningRate(target_kl=0.01)
+    callback.model = _fake_model(kl, 1e-3)
+    callback._on_rollout_start()
+    assert callback.model.lr_schedule(1.0) == pytest.approx(expected)
+
+
+def test_kl_adaptive_learning_rate_stays_in_its_bounds_and_refuses_bad_settings():
+    callback = KLAdaptiveLearningRate(target_kl=0.01, min_lr=1e-4, max_lr=2e-3)
+    callback.model = _fake_model(1.0, 1.1e-4)
+    callback._on_rollout_start()
+    assert callback.model.lr_schedule(1.0) == 1e-4
+    callback.model = _fake_model(0.0, 1.9e-3)
+    callback._on_rollout_start()
+    assert callback.model.lr_schedule(1.0) == 2e-3
+    with pytest.raises(ValueError, match="adaptive_lr.target_kl must be > 0"):
+        KLAdaptiveLearningRate(target_kl=0.0)
+    with pytest.raises(ValueError, match="min_lr"):
+        KLAdaptiveLearningRate(target_kl=0.01, min_lr=1e-2, max_lr=1e-3)
+
+
+def test_a_run_stops_at_its_wall_time_budget(tmp_path):
+    """stop.wall_s: the first evaluation past the budget ends the run early."""
+    from agents.training.sb3 import train
+
+    config = resolve_config("ppo", assignments=[
+        "total_timesteps=40000", "n_envs=8", "eval.freq=1024", "eval.episodes=1",
+        "env_kwargs.episode_seconds=0.5", "stop.wall_s=0.01", "checkpoint_freq=100000"])
+    summary = train(config, tmp_path / "run", progress_bar=False, final_eval=False)
+    assert summary["num_timesteps"] < 40000
+    with open(tmp_path / "run" / "eval_log.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == 1
+
+
+def _synthetic_benchmark(folder, finals, steps_to=(3, 5, None, 4, 6)):
+    """A benchmark folder of 5 seeds whose metric climbs by 1 m per evaluation from 0 m
+    to its final value, reaching the 8.625-m threshold at the given evaluation."""
+    (folder / "raw").mkdir(parents=True)
+    runs = []
+    for seed, final in enumerate(finals):
+        name = f"ppo-fast_DuckSwim-v1_seed{seed}"
+        with open(folder / "raw" / f"{name}.csv", "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["env_steps", "wall_s", "return", "metric"])
+            for k in range(8):
+                hit = steps_to[seed] is not None and k >= steps_to[seed]
+                writer.writerow([1000 * (k + 1), 2.0 * (k + 1), 0.0,
+                                 final if hit else min(k, 8.0)])
+        runs.append({"name": name, "label": "PPO fast", "env_id": "duck_env/DuckSwim-v1",
+                     "seed": seed, "metric": "30-s distance", "metric_unit": "m",
+                     "threshold": 8.625, "raw_csv": f"raw/{name}.csv",
+                     "env_steps_per_s": 1000.0 + seed,
+                     "final": {"metric": final, "depth_change": 0.0, "lateral_drift": 0.0},
+                     "last": {"metric": final}})
+    (folder / "runs.json").write_text(json.dumps({"runs": runs, "threshold": 8.625}))
+
+
+def test_aggregation_iqm_ci_and_time_to_threshold(tmp_path):
+    """IQM of 5 runs = mean of the middle three (25 % trimmed each side); its bootstrap CI
+    holds it and lies within the runs' range; steps and seconds to the threshold are the
+    first evaluation reaching it, and a run that never does is counted out."""
+    from agents.benchmark.aggregate import aggregate
+
+    finals = [9.0, 12.0, 2.0, 10.0, 11.0]
+    _synthetic_benchmark(tmp_path, finals)
+    summary = aggregate(tmp_path)["PPO fast on DuckSwim-v1"]
+    assert summary["final_metric"]["iqm"] == pytest.approx(np.mean([9.0, 10.0, 11.0]))
+    low, high = summary["final_metric"]["ci95"]
+    assert min(finals) <= low <= summary["final_metric"]["iqm"] <= high <= max(finals)
+    assert summary["reached"] == 4
+    # evaluations k = 3, 5, 4, 6 (0-based) at 1000 (k + 1) steps, 2 (k + 1) s
+    assert summary["steps_to_threshold"]["median"] == pytest.approx(5500.0)
+    assert (summary["steps_to_threshold"]["min"], summary["steps_to_threshold"]["max"]) == \
+        (4000.0, 7000.0)
+    assert summary["wall_s_to_threshold"]["median"] == pytest.approx(11.0)
+    text = (tmp_path / "summary.md").read_text()
+    assert "PPO fast" in text and "4/5" in text
+    for plot in ("learning_curves.png", "performance_profile.png"):
+        assert (tmp_path / plot).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
+    """CI's tiny benchmark: 1 seed, a few thousand steps, two algorithms (PPO and SAC);
+    checks the files and the aggregation, not the figures."""
+    pytest.importorskip("rliable")
+    from agents.cli.benchmark import main
+
+    out = tmp_path / "bench"
+    main(["--settings", "ppo-fast", "sac", "--seeds", "0", "--out", str(out),
+          "--set", "total_timesteps=2048", "--set", "n_envs=4", "--set", "eval.freq=1024",
+          "--set", "eval.episodes=1", "--set", "env_kwargs.episode_seconds=1.0",
+          "--set", "checkpoint_freq=100000", "--final-episodes", "1"])
+    index = json.loads((out / "runs.json").read_text())
+    assert [run["algo"] for run in index["runs"]] == ["ppo", "sac"]
+    assert index["versions"]["stable_baselines3"] != "not installed"
+    for run in index["runs"]:
+        with open(out / run["raw_csv"]) as handle:
+            rows = list(csv.DictReader(handle))
+        assert rows and set(rows[0]) == {"env_steps", "wall_s", "return", "metric"}
+        assert np.isfinite(run["final"]["metric"]) and run["env_steps"] >= 2048
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary) == 2
+    # a second call with the same folder runs nothing again
+    main(["--settings", "ppo-fast", "sac", "--seeds", "0", "--out", str(out),
+          "--set", "total_timesteps=2048", "--final-episodes", "1"])
+    assert len(json.loads((out / "runs.json").read_text())["runs"]) == 2
