@@ -26,6 +26,12 @@ __version__ = "0.1.0"
 ENV_ID = "duck_env/DuckSwim-v1"  # the current version
 ENV_ID_V0 = "duck_env/DuckSwim-v0"
 
+# DuckSwim-v1's reward_threshold: the return of a 30-s episode at 1.5x the paper's drive
+# (8.625 m), read off the multi-seed benchmark's evaluations, where the return is
+# 49.9 per metre less 1.2 (docs/benchmark/summary.json: return_at_threshold, 429.1);
+# the other envs have no benchmark yet, so no threshold
+REWARD_THRESHOLDS = {ENV_ID: 429.0}
+
 for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
                            (ENV_ID, "DuckSwimV1Env", "DuckSwimV1VectorEnv")):
     if _id not in registry:
@@ -36,6 +42,7 @@ for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
             # the env's own 30 s of 20-ms steps, so gym.spec tells the horizon (the env
             # also truncates itself at episode_seconds, whatever frame_skip is)
             max_episode_steps=1500,
+            reward_threshold=REWARD_THRESHOLDS.get(_id),
         )
 
 # Tasks beyond swimming forward, on the v1 vehicle (duck_env.tasks)

@@ -12,8 +12,8 @@ figure is the best of ``--repeats`` interleaved rounds (the machine is noisy).
 ``mujoco.batch`` substeps/s of the same compiled model with hydrodynamics off, both at
 each ``--threads`` count, Gymnasium's SyncVectorEnv/AsyncVectorEnv of single envs, SB3's
 SubprocVecEnv (at N = 2, two worker processes) and Swimmer-v5's SyncVectorEnv.
-``--ppo-steps K`` adds PPO training frames/s (``duck-train`` defaults) on the native
-and dummy VecEnvs. ``--json``/``--markdown`` save the results.
+``--ppo-steps K`` adds PPO training frames/s of the ``fast`` and ``zoo`` presets on the
+native VecEnv. ``--json``/``--markdown`` save the results.
 
     python scripts/benchmark.py --repeats 5 --vector 1 2 16 64 256 --ppo-steps 40960 \
         --json results/benchmark.json --markdown results/benchmark.md
@@ -126,9 +126,10 @@ def vector_table(sizes: list[int], threads: list[int], env_steps: int, async_max
     return rows
 
 
-def ppo_frames_per_second(kinds: list[str], timesteps: int) -> dict[str, float]:
-    """PPO training frames/s with the default ``duck-train`` settings on each VecEnv kind
-    (rollouts and updates, ``timesteps`` env steps each; no eval, no checkpoints)."""
+def ppo_frames_per_second(presets: list[str], timesteps: int) -> dict[str, float]:
+    """PPO training frames/s of each ``duck-train`` preset (``fast``, the default, and
+    ``zoo``) on the native VecEnv, one after the other in this process (rollouts and
+    updates, ``timesteps`` env steps each; no eval, no checkpoints)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -136,19 +137,19 @@ def ppo_frames_per_second(kinds: list[str], timesteps: int) -> dict[str, float]:
     from agents.training.config import algo_kwargs, default_config
     from agents.training.envs import make_vec_env
 
-    config = default_config("ppo")
-    torch.set_num_threads(config["torch_threads"])
     rates = {}
-    for kind in kinds:
-        venv = VecNormalize(make_vec_env(config, kind=kind), gamma=config["hyperparams"]["gamma"],
-                            **config["normalize"])
+    for preset in presets:
+        config = default_config("ppo", preset)
+        torch.set_num_threads(config["torch_threads"])
+        venv = VecNormalize(make_vec_env(config, stagger=config["stagger_episodes"]),
+                            gamma=config["hyperparams"]["gamma"], **config["normalize"])
         model = PPO(env=venv, seed=0, device="cpu", verbose=0, **algo_kwargs(config))
         start = time.perf_counter()
         model.learn(timesteps)
-        rates[kind] = model.num_timesteps / (time.perf_counter() - start)
+        rates[preset] = model.num_timesteps / (time.perf_counter() - start)
         venv.close()
-        print(f"PPO {kind}: {rates[kind]:,.0f} frames/s over {model.num_timesteps} steps",
-              flush=True)
+        print(f"PPO {preset} preset: {rates[preset]:,.0f} frames/s over "
+              f"{model.num_timesteps} steps", flush=True)
     return rates
 
 
@@ -194,7 +195,7 @@ def markdown(result: dict) -> str:
                   "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
         lines += [_format_row(row, columns) for row in result["vector"]]
     if "ppo_frames_per_s" in result:
-        lines += ["", "| PPO vec env | frames/s |", "|---|---|"]
+        lines += ["", "| PPO preset (native VecEnv) | frames/s |", "|---|---|"]
         lines += [f"| {k} | {v:,.0f} |" for k, v in result["ppo_frames_per_s"].items()]
     return "\n".join(lines) + "\n"
 
@@ -213,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="thread counts of the native env and mujoco.batch "
                              "(default: 1 and the CPUs available)")
     parser.add_argument("--ppo-steps", type=int, default=0,
-                        help="also time PPO training (default settings) for this many "
+                        help="also time PPO training (fast and zoo presets) for this many "
                              "env steps on the native and dummy VecEnvs")
     parser.add_argument("--markdown", type=Path, default=None)
     parser.add_argument("--env-id", default=duck_env.ENV_ID,
@@ -307,7 +308,7 @@ def main(argv: list[str] | None = None) -> None:
         result["vector"] = vector_table(args.vector, threads, args.steps, args.async_max,
                                         args.repeats)
     if args.ppo_steps:
-        result["ppo_frames_per_s"] = ppo_frames_per_second(["native", "dummy"], args.ppo_steps)
+        result["ppo_frames_per_s"] = ppo_frames_per_second(["fast", "zoo"], args.ppo_steps)
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2))
     if args.markdown is not None:

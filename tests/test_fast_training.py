@@ -143,6 +143,7 @@ def test_aggregation_iqm_ci_and_time_to_threshold(tmp_path):
     """IQM of 5 runs = mean of the middle three (25 % trimmed each side); its bootstrap CI
     holds it and lies within the runs' range; steps and seconds to the threshold are the
     first evaluation reaching it, and a run that never does is counted out."""
+    pytest.importorskip("rliable")
     from agents.benchmark.aggregate import aggregate
 
     finals = [9.0, 12.0, 2.0, 10.0, 11.0]
@@ -188,3 +189,56 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
     main(["--settings", "ppo-fast", "sac", "--seeds", "0", "--out", str(out),
           "--set", "total_timesteps=2048", "--final-episodes", "1"])
     assert len(json.loads((out / "runs.json").read_text())["runs"]) == 2
+
+
+def test_the_forward_reward_telescopes_to_the_distance_swum():
+    """The basis of DuckSwim-v1's reward_threshold: the forward reward is the weight times
+    the hull's x displacement per step over dt, so an episode's sum is weight × distance /
+    dt exactly (a telescoping sum), 50 per metre at the default weight 1 and 20-ms step."""
+    import gymnasium as gym
+
+    from agents import SinusoidalPolicy
+
+    env = gym.make("duck_env/DuckSwim-v1", episode_seconds=3.0)
+    policy = SinusoidalPolicy(env, amplitude_deg=60, period_s=1.0)
+    obs, info = env.reset(seed=0)
+    x0, total, state, done = info["x_position"], 0.0, None, False
+    while not done:
+        action, state = policy.predict(obs, state)
+        obs, _, terminated, truncated, info = env.step(action)
+        total += info["reward_forward"]
+        done = terminated or truncated
+    env.close()
+    distance = info["x_position"] - x0
+    assert distance > 0.1
+    assert total == pytest.approx(distance / 0.02, rel=1e-9)
+
+
+def test_registered_reward_threshold_is_the_committed_benchmarks():
+    """DuckSwim-v1's reward_threshold is the return at 1.5× the paper's drive read off the
+    committed benchmark (docs/benchmark), and that return is the forward reward of 8.625 m
+    (50 per metre) less a control cost of at most 1e-3 × Σu² ≤ 1e-3 × 2 × 1500 = 3."""
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    import duck_env
+
+    summary = json.loads((Path(__file__).resolve().parents[1] / "docs" / "benchmark" /
+                          "summary.json").read_text())
+    fit = summary["PPO fast on DuckSwim-v1"]["return_at_threshold"]
+    assert gym.spec(duck_env.ENV_ID).reward_threshold == pytest.approx(fit["value"], abs=0.5)
+    assert 50 * 8.625 - 3.0 <= fit["value"] <= 50 * 8.625
+    assert fit["slope"] == pytest.approx(50.0, rel=0.01) and fit["max_residual"] < 2.0
+
+
+def test_the_vectorized_learning_curve_iqm_is_rliables():
+    """The learning curves' IQM at every point is rliable's aggregate_iqm at that point."""
+    pytest.importorskip("rliable")
+    from rliable import metrics
+
+    from agents.benchmark.aggregate import iqm_per_point
+
+    scores = np.random.default_rng(0).normal(size=(5, 1, 7))
+    expected = [metrics.aggregate_iqm(scores[..., i]) for i in range(7)]
+    np.testing.assert_allclose(iqm_per_point(scores), expected, rtol=0, atol=1e-12)

@@ -20,10 +20,10 @@ from agents.training.run_files import latest_checkpoint, read_eval_log  # noqa: 
 ENV_ID = "duck_env:duck_env/DuckSwim-v0"
 # A few thousand steps on 2-s episodes: enough to exercise every callback; on the zoo
 # preset's 4 envs (dummy VecEnv: single envs in this process)
-SMOKE = ["--preset", "zoo", "--eval-freq", "1000", "--eval-episodes", "1",
-         "--checkpoint-freq", "1000",
-         "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
-         "--set", "eval.final_episodes=1"]
+SMOKE_ANY_ALGO = ["--eval-freq", "1000", "--eval-episodes", "1", "--checkpoint-freq", "1000",
+                  "--env", "episode_seconds=2.0", "--vec-env", "dummy", "--no-progress-bar",
+                  "--set", "eval.final_episodes=1"]
+SMOKE = ["--preset", "zoo", *SMOKE_ANY_ALGO]  # PPO's presets; SAC has its own defaults
 
 
 def test_config_precedence(tmp_path):
@@ -61,7 +61,8 @@ def test_config_precedence(tmp_path):
 def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
     run_dir = tmp_path / algo
     summary = run(["--algo", algo, "--total-timesteps", "2000", "--run-dir", str(run_dir),
-                   "--export", str(tmp_path / "export"), *SMOKE, *extra])
+                   "--export", str(tmp_path / "export"),
+                   *(SMOKE if algo == "ppo" else SMOKE_ANY_ALGO), *extra])
     assert summary["num_timesteps"] >= 2000
     for folder in ("best", "final", "export"):
         base = tmp_path / "export" if folder == "export" else run_dir / folder

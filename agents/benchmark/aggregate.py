@@ -77,6 +77,22 @@ def first_reaching(rows: list[dict[str, float]], threshold: float) -> dict[str, 
     return next((row for row in rows if row["metric"] >= threshold), None)
 
 
+def return_at(runs: list[dict[str, Any]], metric: float) -> dict[str, float]:
+    """The episode return at ``metric``, from a least-squares line through every
+    evaluation's (metric, return) of ``runs`` (the forward reward is proportional to the
+    distance; the control cost adds a small offset): the basis of an env's
+    ``reward_threshold``. Also the line's slope, offset and largest residual."""
+    metrics = np.array([row["metric"] for run in runs for row in run["rows"]])
+    returns = np.array([row["return"] for run in runs for row in run["rows"]])
+    if len(metrics) < 2 or np.ptp(metrics) == 0:
+        return {"value": math.nan, "slope": math.nan, "offset": math.nan,
+                "max_residual": math.nan, "points": int(len(metrics))}
+    slope, offset = np.polyfit(metrics, returns, 1)
+    residual = float(np.max(np.abs(slope * metrics + offset - returns)))
+    return {"value": float(slope * metric + offset), "slope": float(slope),
+            "offset": float(offset), "max_residual": residual, "points": int(len(metrics))}
+
+
 def _median_range(values: list[float]) -> dict[str, float]:
     finite = [v for v in values if v is not None and math.isfinite(v)]
     if not finite:
@@ -101,6 +117,7 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
         summary[key] = {
             "label": members[0]["label"], "env_id": members[0]["env_id"],
             "metric": members[0]["metric"], "threshold": threshold,
+            "return_at_threshold": return_at(members, threshold),
             "seeds": [run["seed"] for run in members],
             "final_metric": {"iqm": iqm, "ci95": [low, high],
                              **_median_range(list(finals))},
@@ -119,6 +136,14 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return summary
 
 
+def iqm_per_point(scores: np.ndarray) -> np.ndarray:
+    """rliable's IQM (``metrics.aggregate_iqm``: the 25 %-trimmed mean over runs × tasks) at
+    every point of (runs, tasks, points) scores, in one vectorized call."""
+    from scipy import stats
+
+    return stats.trim_mean(scores.reshape(-1, scores.shape[-1]), proportiontocut=0.25, axis=0)
+
+
 def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
     """The metric's IQM over seeds with its 95 % CI band, against env steps and against
     wall seconds, one line per group."""
@@ -127,7 +152,6 @@ def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from rliable import library as rly
-    from rliable import metrics
 
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for run in runs:
@@ -141,10 +165,8 @@ def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", FutureWarning)
                 point, interval = rly.get_interval_estimates(
-                    {key: scores},
-                    lambda matrix: np.array([metrics.aggregate_iqm(matrix[..., i])
-                                             for i in range(matrix.shape[-1])]),
-                    reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+                    {key: scores}, iqm_per_point, reps=BOOTSTRAP_REPS,
+                    random_state=np.random.RandomState(BOOTSTRAP_SEED))
             (line,) = ax.plot(grid, point[key], label=f"{key} ({len(members)} seeds)")
             ax.fill_between(grid, interval[key][0], interval[key][1], alpha=0.2,
                             color=line.get_color())
@@ -181,12 +203,19 @@ def plot_performance_profile(runs: list[dict[str, Any]], path: str | Path) -> Pa
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
         profiles, cis = rly.create_performance_profile(scores, taus, reps=BOOTSTRAP_REPS)
+    from matplotlib.lines import Line2D
+
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = {key: palette[i % len(palette)] for i, key in enumerate(profiles)}
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
+                                         colors=colors,
                                          xlabel=f"final {runs[0]['metric']} τ "
                                                 f"({runs[0]['metric_unit']})",
                                          ylabel="fraction of runs above τ")
-    ax.legend(list(profiles), fontsize=8)
+    # one handle per setting (plot_performance_profiles draws a line and a band each)
+    ax.legend([Line2D([0], [0], color=colors[key]) for key in profiles], list(profiles),
+              fontsize=8)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

@@ -49,7 +49,7 @@ from agents.training.settings import build_env_kwargs
 
 def eval_config(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` for the evaluation env: on the native VecEnv its few vehicles run on one
-    kernel thread (measured: 3 vehicles step 14 % faster on one thread than on two)."""
+    kernel thread (measured: 1,500 steps of 3 vehicles took 0.99 s on one, 1.15 s on two)."""
     if vec_env_kind(config) != "native" or "num_threads" in config["env_kwargs"]:
         return config
     return {**config, "env_kwargs": {**config["env_kwargs"], "num_threads": 1}}
