@@ -17,6 +17,10 @@ import pytest
 pytest.importorskip("ray.rllib")
 
 RAY = str(Path(sys.executable).with_name("ray"))
+# A throwaway cluster on the loopback address: no usage stats, and no token authentication
+# (Ray 2.61 may start with token authentication on, and then `ray start` refuses to run
+# without a token made beforehand)
+RAY_ENV = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
 
 
 def _free_port() -> int:
@@ -43,7 +47,7 @@ def two_node_cluster(tmp_path):
     if _ray_running():
         pytest.skip("a Ray node already runs on this machine; `ray stop` would stop it")
     port = _free_port()
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    env = RAY_ENV
     common = ["--node-ip-address=127.0.0.1", "--num-cpus=1", "--disable-usage-stats"]
     try:
         subprocess.run([RAY, "start", "--head", f"--port={port}", "--include-dashboard=false",
@@ -67,7 +71,7 @@ def test_ppo_trains_on_a_two_node_cluster_one_kernel_thread_per_runner(two_node_
          "--envs-per-runner", "2", "--env", "episode_seconds=0.5",
          "--hp", "train_batch_size_per_learner=200", "--hp", "minibatch_size=50",
          "--hp", "num_epochs=2", "--run-dir", str(run_dir)],
-        check=True, timeout=600, env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"})
+        check=True, timeout=600, env=RAY_ENV)
     summary = json.loads((run_dir / "results.json").read_text())
     assert summary["nodes"] == 2 and summary["runner_nodes"] == 2
     assert summary["kernel_threads"] == [1, 1] and summary["backends"] == ["c"]
