@@ -17,6 +17,7 @@ import csv
 import json
 import os
 import platform
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
@@ -88,24 +89,18 @@ def gait_figures(env_id: str, policy_folder: Path, env_kwargs: dict[str, Any],
     drift (m, y end - start)."""
     import gymnasium as gym
 
+    from agents.evaluation.rollouts import rollout
     from agents.policies.loading import load_policy
     from agents.training.settings import build_env_kwargs
 
     env = gym.make(env_id, **build_env_kwargs(env_kwargs))
     policy = load_policy(policy_folder, env)
+    start = env.unwrapped.init_qpos[:3]  # the hull's reset position (m): no reset noise
     distance, depth, drift = [], [], []
     for seed in range(episodes):
-        obs, info = env.reset(seed=seed)
-        start = env.unwrapped.data.qpos[:3].copy()  # the hull's free joint: position (m)
-        state, first, done = None, np.ones(1, dtype=bool), False
-        while not done:
-            action, state = policy.predict(obs, state=state, episode_start=first,
-                                           deterministic=True)
-            first = np.zeros(1, dtype=bool)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-        end = env.unwrapped.data.qpos[:3]
-        distance.append(float(end[0] - start[0]))
+        summary, _ = rollout(env, policy, seed=seed)
+        end = env.unwrapped.data.qpos[:3]  # the hull's free joint after the last step
+        distance.append(summary.distance)
         depth.append(float(end[2] - start[2]))
         drift.append(float(end[1] - start[1]))
     env.close()
@@ -159,8 +154,6 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
                                 preset=setting.preset)
         run_dir = out / "runs" / name
         if run_dir.exists():  # a run killed before it was indexed: start it again
-            import shutil
-
             shutil.rmtree(run_dir)
         started = time.time()
         summary = train(config, run_dir, progress_bar=False, final_eval=False)

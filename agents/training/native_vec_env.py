@@ -43,7 +43,8 @@ class DuckSwimSB3VecEnv(VecEnv):
         self.venv = vector_env(num_envs=num_envs, **{**copy.deepcopy(spec.kwargs), **env_kwargs})
         self._actions: np.ndarray | None = None
         self.stagger_episodes = bool(stagger_episodes)
-        # steps left in each sub-env's shortened first episode (none: no cut pending)
+        # steps left in each sub-env's shortened first episode (< 0 once it is over; None
+        # when no sub-env's first episode is left to cut)
         self._cut_in: np.ndarray | None = None
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
@@ -71,7 +72,7 @@ class DuckSwimSB3VecEnv(VecEnv):
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         if self._cut_in is not None:
             self._cut_in -= 1
-            truncated = truncated | (self._cut_in <= 0)
+            truncated = truncated | (self._cut_in == 0)
         infos = self._split(info)
         done = terminated | truncated
         ids = np.flatnonzero(done)
@@ -81,7 +82,9 @@ class DuckSwimSB3VecEnv(VecEnv):
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             obs = self.venv.reset_at(ids)
             if self._cut_in is not None:
-                self._cut_in[ids] = np.iinfo(np.int64).max  # later episodes run in full
+                self._cut_in[ids] = -1  # later episodes run in full
+                if (self._cut_in < 0).all():
+                    self._cut_in = None
         return obs, rewards.astype(np.float32), done, infos
 
     def _split(self, info: dict[str, Any]) -> list[dict[str, Any]]:
