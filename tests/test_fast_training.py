@@ -242,3 +242,18 @@ def test_the_vectorized_learning_curve_iqm_is_rliables():
     scores = np.random.default_rng(0).normal(size=(5, 1, 7))
     expected = [metrics.aggregate_iqm(scores[..., i]) for i in range(7)]
     np.testing.assert_allclose(iqm_per_point(scores), expected, rtol=0, atol=1e-12)
+
+
+def test_the_bootstrap_cis_are_reproducible_and_leave_numpys_global_rng_alone():
+    """rliable's stratified bootstrap draws from NumPy's global RNG: the same scores give
+    the same CI on every call, and the caller's global RNG state is put back."""
+    pytest.importorskip("rliable")
+    from agents.benchmark.aggregate import interval_estimate
+
+    scores = [11.2721, 12.0329, 12.0789, 10.5127, 10.6623]  # the fast preset's finals, m
+    np.random.seed(5)  # noqa: NPY002
+    expected_next = np.random.random()  # noqa: NPY002
+    np.random.seed(5)  # noqa: NPY002
+    first, second = interval_estimate(scores), interval_estimate(scores)
+    assert first == second
+    assert np.random.random() == expected_next  # noqa: NPY002

@@ -14,13 +14,32 @@ import json
 import math
 import warnings
 from collections import defaultdict
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 BOOTSTRAP_REPS = 2000  # rliable's default for profiles; enough for a 95 % CI of 5 runs
-BOOTSTRAP_SEED = 0  # the CIs are reproducible
+BOOTSTRAP_SEED = 0  # the CIs are reproducible (see seeded_bootstrap)
+
+
+@contextmanager
+def seeded_bootstrap():
+    """Around an rliable call: its stratified bootstrap draws its indices from NumPy's
+    global RNG (``np.random.choice``) whatever ``random_state`` it is given, so the global
+    RNG is seeded with :data:`BOOTSTRAP_SEED` for the call and the caller's state put
+    back after it; arch's notice about rliable's RandomState is silenced. Yields the
+    ``random_state`` to pass."""
+    # the legacy global RNG is the one rliable draws from
+    state = np.random.get_state()  # noqa: NPY002
+    np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            yield np.random.RandomState(BOOTSTRAP_SEED)
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
 
 
 def read_runs(folder: str | Path) -> list[dict[str, Any]]:
@@ -42,17 +61,24 @@ def group_key(run: dict[str, Any]) -> str:
     return f"{run['label']} on {run['env_id'].split('/')[-1]}"
 
 
+def grouped(runs: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """The runs by :func:`group_key`, in their order."""
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for run in runs:
+        groups[group_key(run)].append(run)
+    return groups
+
+
 def interval_estimate(scores: np.ndarray) -> tuple[float, float, float]:
     """IQM of ``scores`` (runs,) and its 95 % stratified-bootstrap CI (rliable)."""
     from rliable import library as rly
     from rliable import metrics
 
-    with warnings.catch_warnings():  # arch's notice about rliable's RandomState
-        warnings.simplefilter("ignore", FutureWarning)
+    with seeded_bootstrap() as random_state:
         point, interval = rly.get_interval_estimates(
             {"x": np.asarray(scores, dtype=float).reshape(-1, 1)},
             lambda matrix: np.array([metrics.aggregate_iqm(matrix)]),
-            reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(BOOTSTRAP_SEED))
+            reps=BOOTSTRAP_REPS, random_state=random_state)
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
@@ -105,9 +131,7 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Per group (setting × env): IQM [CI] of the final and best metric, and the median and
     range of steps and wall seconds to the threshold, of env steps/s, and how many seeds
     reached it."""
-    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for run in runs:
-        groups[group_key(run)].append(run)
+    groups = grouped(runs)
     summary = {}
     for key, members in groups.items():
         threshold = members[0]["threshold"]
@@ -153,20 +177,17 @@ def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
     import matplotlib.pyplot as plt
     from rliable import library as rly
 
-    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for run in runs:
-        groups[group_key(run)].append(run)
+    groups = grouped(runs)
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     for ax, axis, label in ((axes[0], "env_steps", "env steps"),
                             (axes[1], "wall_s", "wall time (s)")):
         for key, members in groups.items():
             grid = curve_grid(members, axis)
             scores = curves_on(members, axis, grid)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", FutureWarning)
+            with seeded_bootstrap() as random_state:
                 point, interval = rly.get_interval_estimates(
                     {key: scores}, iqm_per_point, reps=BOOTSTRAP_REPS,
-                    random_state=np.random.RandomState(BOOTSTRAP_SEED))
+                    random_state=random_state)
             (line,) = ax.plot(grid, point[key], label=f"{key} ({len(members)} seeds)")
             ax.fill_between(grid, interval[key][0], interval[key][1], alpha=0.2,
                             color=line.get_color())
@@ -193,15 +214,13 @@ def plot_performance_profile(runs: list[dict[str, Any]], path: str | Path) -> Pa
     from rliable import library as rly
     from rliable import plot_utils
 
-    groups: dict[str, list[float]] = defaultdict(list)
-    for run in runs:
-        groups[group_key(run)].append(run["final"]["metric"])
+    finals = {key: [run["final"]["metric"] for run in members]
+              for key, members in grouped(runs).items()}
     scores = {key: np.asarray(values, dtype=float).reshape(-1, 1)
-              for key, values in groups.items()}
-    top = max(max(values) for values in groups.values())
-    taus = np.linspace(min(0.0, min(min(v) for v in groups.values())), top * 1.05, 101)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
+              for key, values in finals.items()}
+    top = max(max(values) for values in finals.values())
+    taus = np.linspace(min(0.0, min(min(v) for v in finals.values())), top * 1.05, 101)
+    with seeded_bootstrap():
         profiles, cis = rly.create_performance_profile(scores, taus, reps=BOOTSTRAP_REPS)
     from matplotlib.lines import Line2D
 
