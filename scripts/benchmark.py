@@ -13,7 +13,8 @@ figure is the best of ``--repeats`` interleaved rounds (the machine is noisy).
 each ``--threads`` count, Gymnasium's SyncVectorEnv/AsyncVectorEnv of single envs, SB3's
 SubprocVecEnv (at N = 2, two worker processes) and Swimmer-v5's SyncVectorEnv.
 ``--ppo-steps K`` adds PPO training frames/s of the ``fast`` and ``zoo`` presets on the
-native VecEnv. ``--json``/``--markdown`` save the results.
+native VecEnv. ``--evaluation`` adds the seconds of one in-training evaluation with SB3's
+``predict`` and with the lean mean-action predict. ``--json``/``--markdown`` save the results.
 
     python scripts/benchmark.py --repeats 5 --vector 1 2 16 64 256 --ppo-steps 40960 \
         --json results/benchmark.json --markdown results/benchmark.md
@@ -153,6 +154,48 @@ def ppo_frames_per_second(presets: list[str], timesteps: int) -> dict[str, float
     return rates
 
 
+def evaluation_seconds(repeats: int) -> dict[str, float]:
+    """Seconds of one of duck-train's in-training evaluations (a deterministic 30-s
+    episode through SB3's ``evaluate_policy`` on the native evaluation env, N = 1, one
+    kernel thread) with the model's own ``predict`` and with the lean
+    :class:`agents.policies.mean_action.MeanActionModel`, interleaved, best of ``repeats``;
+    the two must swim the same episode to the last bit."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.policies.mean_action import MeanActionModel
+    from agents.training.config import algo_kwargs, default_config
+    from agents.training.envs import make_vec_env
+    from agents.training.sb3 import eval_config
+
+    config = default_config("ppo")
+    torch.set_num_threads(config["torch_threads"])
+    venv = VecNormalize(make_vec_env(eval_config(config), n_envs=1, kind="native"),
+                        training=False, norm_reward=False)
+    model = PPO(env=venv, seed=0, device="cpu", verbose=0, **algo_kwargs(config))
+    predictors = {"sb3_predict": model, "mean_action": MeanActionModel(model)}
+    best, returns = dict.fromkeys(predictors, np.inf), {}
+    for _ in range(repeats):
+        for name, predictor in predictors.items():
+            venv.seed(10_000)
+            start = time.perf_counter()
+            episode_returns, _ = evaluate_policy(predictor, venv, n_eval_episodes=1,
+                                                 deterministic=True,
+                                                 return_episode_rewards=True)
+            best[name] = min(best[name], time.perf_counter() - start)
+            returns[name] = episode_returns[0]
+    venv.close()
+    if returns["sb3_predict"] != returns["mean_action"]:
+        raise RuntimeError(f"the two predictors swam different episodes: {returns}")
+    result = {f"evaluation_s_{name}": value for name, value in best.items()}
+    result["ratio_evaluation_mean_action_to_sb3"] = best["mean_action"] / best["sb3_predict"]
+    for key, value in result.items():
+        print(f"{key}: {value:.3f}", flush=True)
+    return result
+
+
 ENV = {"id": duck_env.ENV_ID}  # the env timed (set by --env-id)
 
 
@@ -216,6 +259,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--ppo-steps", type=int, default=0,
                         help="also time PPO training (fast and zoo presets) for this many "
                              "env steps on the native and dummy VecEnvs")
+    parser.add_argument("--evaluation", action="store_true",
+                        help="also time one in-training evaluation with SB3's predict and "
+                             "with the lean mean-action predict")
     parser.add_argument("--markdown", type=Path, default=None)
     parser.add_argument("--env-id", default=duck_env.ENV_ID,
                         choices=[duck_env.ENV_ID, duck_env.ENV_ID_V0])
@@ -309,6 +355,8 @@ def main(argv: list[str] | None = None) -> None:
                                         args.repeats)
     if args.ppo_steps:
         result["ppo_frames_per_s"] = ppo_frames_per_second(["fast", "zoo"], args.ppo_steps)
+    if args.evaluation:
+        result.update(evaluation_seconds(args.repeats))
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2))
     if args.markdown is not None:

@@ -185,6 +185,14 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
         assert np.isfinite(run["final"]["metric"]) and run["env_steps"] >= 2048
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary) == 2
+    # the open-loop baselines, scored as the gaits are (one 30-s episode here): the paper's
+    # drive at t0 = 1 s swims the README's 5.75 m, bang-bang every 0.1 s the 8.50 m
+    baselines = {row["baseline"]: row["final"] for row in index["baselines"]}
+    assert {"paper-t0-1", "paper-t0-2", "bang-bang"} <= set(baselines)
+    assert baselines["paper-t0-1"]["metric"] == pytest.approx(5.75, abs=0.01)
+    assert baselines["bang-bang"]["metric"] == pytest.approx(8.50, abs=0.01)
+    assert baselines["paper-t0-2"]["metric"] < baselines["paper-t0-1"]["metric"]
+    assert "Open-loop baselines" in (out / "summary.md").read_text()
     # a second call with the same folder runs nothing again
     main(["--settings", "ppo-fast", "sac", "--seeds", "0", "--out", str(out),
           "--set", "total_timesteps=2048", "--final-episodes", "1"])

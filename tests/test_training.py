@@ -56,7 +56,9 @@ def test_config_precedence(tmp_path):
     [("ppo", ["--hp", "n_steps=256", "--hp", "batch_size=128"]),
      ("ppo", ["--hp", "n_steps=256", "--hp", "batch_size=128", "--vec-env", "native"]),
      ("sac", ["--hp", "learning_starts=500", "--hp", "buffer_size=5000",
-              "--hp", "batch_size=64"])],
+              "--hp", "batch_size=64"]),
+     ("td3", ["--hp", "learning_starts=500", "--hp", "buffer_size=5000",
+              "--hp", "batch_size=64", "--hp", "policy_kwargs={net_arch: [32, 32]}"])],
 )
 def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
     run_dir = tmp_path / algo
@@ -76,7 +78,7 @@ def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
     assert (run_dir / "eval" / "comparison.png").exists()
     assert (run_dir / "learning_curve.png").exists()
     assert any((run_dir / "tb").rglob("events.out.tfevents*"))
-    if algo == "sac":  # only the newest replay buffer is kept
+    if algo in ("sac", "td3"):  # only the newest replay buffer is kept
         assert len(list((run_dir / "checkpoints").glob("*replay_buffer*.pkl"))) == 1
 
     env = gym.make(ENV_ID, episode_seconds=2.0)

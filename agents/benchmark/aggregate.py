@@ -284,6 +284,16 @@ def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
                 f"{final['lateral_drift']:+.2f} | {_fmt_or_dash(run['steps_to_threshold'])} | "
                 f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
                 f"{_fmt_or_dash(run['env_steps_per_s'])} |")
+    if index.get("baselines"):
+        lines += ["", "Open-loop baselines (no learning, no feedback), scored as the gaits are:",
+                  "", "| baseline | env | distance (m) | min (m) | depth change (m) "
+                  "| lateral drift (m) |", "|---|---|---|---|---|---|"]
+        for row in index["baselines"]:
+            final = row["final"]
+            lines.append(
+                f"| {row['label']} | {row['env_id'].split('/')[-1]} | {final['metric']:.2f} | "
+                f"{final['distance_min']:.2f} | {final['depth_change']:+.2f} | "
+                f"{final['lateral_drift']:+.2f} |")
     machine, versions = index.get("machine", {}), index.get("versions", {})
     lines += ["", f"Machine: {machine.get('cpu')}, {machine.get('available_cpus')} CPUs, "
               f"torch threads per run {machine.get('torch_threads')}; "

@@ -19,6 +19,7 @@ import os
 import platform
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -26,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+import duck_env
 from agents.training.config import resolve_config
 from agents.training.run_files import EVAL_LOG
 from agents.training.sb3 import train
@@ -47,13 +49,55 @@ class Setting:
     assignments: tuple[str, ...] = field(default_factory=tuple)
 
 
+OFF_POLICY_BUDGET = ("stop.wall_s=150", "eval.freq=5000")
+
 SETTINGS: dict[str, Setting] = {
     "ppo-fast": Setting("PPO fast", "ppo", "fast"),
     # the zoo's settings are timed to the threshold only: they need 1 M steps to finish
+    # (at most 450k steps: the slowest of five seeds needed 420k)
     "ppo-zoo": Setting("PPO zoo (to the threshold)", "ppo", "zoo",
-                       (f"stop.distance={THRESHOLD}",)),
-    "sac": Setting("SAC (zoo MuJoCo settings)", "sac"),
+                       (f"stop.distance={THRESHOLD}", "total_timesteps=450000")),
+    # off-policy: one gradient step per vector step is out of reach of PPO's step budget
+    # here, so each gets the same wall-time budget (evaluated often enough to stop near it)
+    "sac": Setting("SAC (zoo MuJoCo settings, 150 s)", "sac", None, OFF_POLICY_BUDGET),
+    "td3": Setting("TD3 (zoo MuJoCo settings, 150 s)", "td3", None, OFF_POLICY_BUDGET),
 }
+
+
+# The open-loop references of the forward task: the paper's drive, the plain bang-bang
+# stroke and the best stroke CMA-ES found (scripts/search_stroke.py; committed)
+CMA_STROKE = Path(__file__).resolve().parents[1] / "pretrained" / "cma_stroke_duckswim_v1"
+
+
+def baselines() -> dict[str, tuple[str, Callable[[Any], Any] | Path]]:
+    """name -> (label, policy folder or builder) of the forward task's open-loop strokes."""
+    from agents.evaluation.limits import HarshDrive
+    from agents.policies.sinusoidal import SinusoidalPolicy
+
+    found = {"cma-stroke": ("CMA-ES open-loop stroke (Fourier, 3 harmonics per foot)",
+                            CMA_STROKE)} if CMA_STROKE.exists() else {}
+    return {
+        "paper-t0-1": ("paper's drive, t0 = 1 s", lambda env: SinusoidalPolicy(env, period_s=1.0)),
+        "paper-t0-2": ("paper's drive, t0 = 2 s", lambda env: SinusoidalPolicy(env, period_s=2.0)),
+        "bang-bang": ("bang-bang (±1, switching every 0.1 s)",
+                      lambda env: HarshDrive("bang_bang", env.unwrapped.dt)),
+        **found,
+    }
+
+
+def score_baselines(env_ids: list[str], episodes: int = 10) -> list[dict[str, Any]]:
+    """The open-loop strokes scored as the runs' gaits are, on the forward-task envs."""
+    rows = []
+    for env_id in env_ids:
+        if env_id not in (duck_env.ENV_ID, duck_env.ENV_ID_V0):
+            continue  # the strokes swim straight on; the tasks have their own baselines
+        for name, (label, policy) in baselines().items():
+            if isinstance(policy, Path) and env_id != duck_env.ENV_ID:
+                continue  # the stroke was searched on v1
+            rows.append({"name": f"{name}_{env_id.split('/')[-1]}", "baseline": name,
+                         "label": label, "env_id": env_id,
+                         "final": gait_figures(env_id, policy, {}, episodes)})
+    return rows
 
 
 def versions() -> dict[str, str]:
@@ -82,11 +126,12 @@ def machine(torch_threads: int) -> dict[str, Any]:
             "kernel_threads": "min(available CPUs, n_envs) (the native vector env's default)"}
 
 
-def gait_figures(env_id: str, policy_folder: Path, env_kwargs: dict[str, Any],
+def gait_figures(env_id: str, policy: Path | Callable[[Any], Any], env_kwargs: dict[str, Any],
                  episodes: int = 10) -> dict[str, float]:
     """Mean over ``episodes`` seeded episodes (seeds 0, 1, ...) of the policy's 30-s
     distance (m), the hull's depth change (m, z end - start, up positive) and lateral
-    drift (m, y end - start)."""
+    drift (m, y end - start). ``policy``: a policy folder (``agents.load_policy``) or a
+    function of the env that builds one (a baseline)."""
     import gymnasium as gym
 
     from agents.evaluation.rollouts import rollout
@@ -94,7 +139,7 @@ def gait_figures(env_id: str, policy_folder: Path, env_kwargs: dict[str, Any],
     from agents.training.settings import build_env_kwargs
 
     env = gym.make(env_id, **build_env_kwargs(env_kwargs))
-    policy = load_policy(policy_folder, env)
+    policy = policy(env) if callable(policy) else load_policy(policy, env)
     start = env.unwrapped.init_qpos[:3]  # the hull's reset position (m): no reset noise
     distance, depth, drift = [], [], []
     for seed in range(episodes):
@@ -178,4 +223,6 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
             "setting_detail": asdict(setting),
         })
         index_path.write_text(json.dumps(index, indent=1))
+    index["baselines"] = score_baselines(env_ids, final_episodes)
+    index_path.write_text(json.dumps(index, indent=1))
     return index

@@ -2,7 +2,7 @@
 
 Examples::
 
-    duck-benchmark                                  # PPO fast and zoo, DuckSwim-v1, seeds 0-4
+    duck-benchmark                       # PPO fast and zoo, SAC, TD3 on DuckSwim-v1, seeds 0-4
     duck-benchmark --settings ppo-fast --seeds 0 1 --out results/try
     duck-benchmark --aggregate-only --out results/benchmark   # redo summary and plots
 
@@ -25,8 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="duck-benchmark", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--settings", nargs="+", default=["ppo-fast", "ppo-zoo"],
-                        choices=sorted(SETTINGS), help="what to train (default: both)")
+    parser.add_argument("--settings", nargs="+", default=list(SETTINGS),
+                        choices=sorted(SETTINGS), help="what to train (default: all)")
     parser.add_argument("--env-ids", nargs="+", default=[duck_env.ENV_ID])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     parser.add_argument("--out", default="results/benchmark")

@@ -1,4 +1,4 @@
-"""``duck-train``: train a DuckSwim gait (v1 by default) with PPO (default) or SAC, then
+"""``duck-train``: train a DuckSwim gait (v1 by default) with PPO (default), SAC or TD3, then
 compare it with the paper's drive (t0 = 1 s).
 
 PPO's defaults are the ``fast`` preset (``agents/training/presets.py``: 64 native envs ×
@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="duck-train", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--algo", choices=("ppo", "sac"), default=None,
+    parser.add_argument("--algo", choices=("ppo", "sac", "td3"), default=None,
                         help="algorithm (default: the YAML's, else ppo)")
     parser.add_argument("--preset", choices=("fast", "zoo"), default=None,
                         help="PPO settings: fast (default) or zoo (rl-baselines3-zoo's "

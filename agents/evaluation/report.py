@@ -71,7 +71,8 @@ def parse_policy_spec(spec: str, env: gym.Env, name: str | None = None) -> tuple
 
     path = rest if kind == "model" else spec
     policy = load_policy(path, env)
-    algo = str(policy.config.get("algo", "model")).upper()
+    config = getattr(policy, "config", None)
+    algo = "open-loop stroke" if config is None else str(config.get("algo", "model")).upper()
     return name or f"{algo} ({Path(path).name})", policy
 
 

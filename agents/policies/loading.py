@@ -12,7 +12,9 @@ import numpy as np
 import yaml
 
 from agents.policies.env_access import batch_and_clock, env_attribute
+from agents.policies.mean_action import MeanActionModel
 from agents.policies.safe_policy import ARCHITECTURE_FILE, WEIGHTS_FILE, has_safe_files, load_safe
+from agents.policies.stroke import STROKE_FILE, FourierStroke
 from agents.policies.wrappers import clock_features
 
 MODEL_FILE = "model.zip"
@@ -34,6 +36,7 @@ class TrainedPolicy:
                  clock_period: float | None = None, config: dict[str, Any] | None = None,
                  path: str | None = None):
         self.model = model
+        self._predictor = MeanActionModel(model)  # the same actions, leaner when deterministic
         self.vecnormalize = vecnormalize
         self.dt = float(dt)
         self.clock_period = clock_period
@@ -52,7 +55,7 @@ class TrainedPolicy:
             obs = np.concatenate([obs, clock_features(clock, self.clock_period)], axis=1)
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
-        action, _ = self.model.predict(obs, deterministic=deterministic)
+        action, _ = self._predictor.predict(obs, deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32)
         return (action if batched else action[0]), clock + self.dt
 
@@ -138,8 +141,8 @@ def _warn_if_other_env(path: Any, config: dict, env: Any) -> None:
 
 
 def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
-                safe: bool | None = None) -> TrainedPolicy:
-    """Load a trained model with its VecNormalize statistics.
+                safe: bool | None = None) -> TrainedPolicy | FourierStroke:
+    """Load a trained model with its VecNormalize statistics (or an open-loop stroke).
 
     **Security.** SB3's ``model.zip`` and the VecNormalize ``.pkl`` are Python pickles,
     and unpickling executes whatever the file's author put in it; a planted model runs
@@ -165,9 +168,13 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
             pickles (the SB3 model itself, e.g. to keep training it).
 
     Returns:
-        a :class:`TrainedPolicy` with ``predict(obs, state, episode_start, deterministic)``.
+        a :class:`TrainedPolicy` with ``predict(obs, state, episode_start, deterministic)``;
+        for a folder holding ``stroke.json``, that open-loop stroke
+        (:class:`agents.policies.stroke.FourierStroke`, plain JSON, nothing unpickled).
     """
     folder = Path(path) if Path(path).is_dir() else Path(path).parent
+    if (folder / STROKE_FILE).exists() and Path(path).is_dir():
+        return FourierStroke.load(folder, env)
     if safe is None:
         safe = has_safe_files(folder) and Path(path).is_dir()
     if safe:
@@ -178,23 +185,23 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
         config = yaml.safe_load(config_path.read_text()) if config_path.exists() else {}
         model, vecnormalize = load_safe(folder, device)
         return _policy(model, vecnormalize, config, env, folder / WEIGHTS_FILE, path)
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import PPO, SAC, TD3
 
     model_path, vecnorm_path, config_path = _locate(Path(path))
     _warn_pickle(model_path)
     config = yaml.safe_load(config_path.read_text()) if config_path else {}
     algo = str(config.get("algo", "")).lower()
-    classes = {"ppo": PPO, "sac": SAC}
-    order = [classes[algo]] if algo in classes else [PPO, SAC]
+    classes = {"ppo": PPO, "sac": SAC, "td3": TD3}
+    order = [classes[algo]] if algo in classes else [PPO, SAC, TD3]
     model, error = None, None
     for cls in order:
         try:
             model = cls.load(model_path, device=device)
             break
-        except Exception as exc:  # a SAC zip does not load as PPO and vice versa
+        except Exception as exc:  # a SAC zip does not load as PPO, and so on
             error = exc
     if model is None:
-        raise ValueError(f"{model_path}: not a PPO or SAC model ({error})")
+        raise ValueError(f"{model_path}: not a PPO, SAC or TD3 model ({error})")
     vecnormalize = None
     if vecnorm_path is None and _trained_normalized(model_path, config):
         raise FileNotFoundError(

@@ -55,11 +55,14 @@ class ObservationNormalizer:
 def _algo_of(policy: Any) -> str:
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
 
     if isinstance(policy, ActorCriticPolicy):
         return "ppo"
     if isinstance(policy, SACPolicy):
         return "sac"
+    if isinstance(policy, TD3Policy):
+        return "td3"
     raise ValueError(f"cannot save a {type(policy).__name__} in the safe format")
 
 
@@ -123,6 +126,8 @@ def load_safe(folder: str | Path, device: str = "cpu") -> tuple[Any, Observation
         from stable_baselines3.common.policies import ActorCriticPolicy as policy_class
     elif architecture["algo"] == "sac":
         from stable_baselines3.sac.policies import SACPolicy as policy_class
+    elif architecture["algo"] == "td3":
+        from stable_baselines3.td3.policies import TD3Policy as policy_class
     else:
         raise ValueError(f"{folder / ARCHITECTURE_FILE}: unknown algo {architecture['algo']!r}")
     policy = policy_class(observation_space, action_space, lambda _: 0.0,

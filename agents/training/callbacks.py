@@ -13,6 +13,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.utils import ConstantSchedule
 
+from agents.policies.mean_action import MeanActionModel
 from agents.training.run_files import (
     append_eval_log,
     record_session,
@@ -56,8 +57,14 @@ class DistanceEvalCallback(EvalCallback):
     def _on_step(self) -> bool:
         self._distances = []
         # the distances are collected while the parent evaluates, before it calls its
-        # callback_after_eval: compute their mean as they come (_log_success_callback)
-        keep_going = super()._on_step()
+        # callback_after_eval: compute their mean as they come (_log_success_callback).
+        # The parent evaluates self.model: in its place, the same model with a lean
+        # deterministic predict (the same actions; agents.policies.mean_action)
+        model, self.model = self.model, MeanActionModel(self.model)
+        try:
+            keep_going = super()._on_step()
+        finally:
+            self.model = model
         if self._distances:
             returns = self.evaluations_results[-1] if self.evaluations_results else [
                 self.last_mean_reward]

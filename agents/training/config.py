@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 import duck_env
@@ -95,6 +96,23 @@ ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
         },
         "checkpoint_freq": 25_000,
     },
+    # rl-baselines3-zoo's TD3 MuJoCo settings (Gaussian exploration noise of std 0.1 on
+    # the [-1, 1] actions, 400-300 networks), with SAC's gamma and buffer here
+    "td3": {
+        "hyperparams": {
+            "policy": "MlpPolicy",
+            "learning_rate": 1e-3,
+            "buffer_size": 300_000,
+            "learning_starts": 10_000,
+            "batch_size": 256,
+            "gamma": 0.9999,
+            "train_freq": 1,
+            "gradient_steps": 1,
+            "action_noise_std": 0.1,
+            "policy_kwargs": {"net_arch": [400, 300]},
+        },
+        "checkpoint_freq": 25_000,
+    },
 }
 
 
@@ -110,7 +128,7 @@ def _merge(base: dict, override: dict) -> dict:
 
 
 def default_config(algo: str = "ppo", preset: str | None = None) -> dict[str, Any]:
-    """The full default config of ``algo`` (``ppo`` or ``sac``); PPO's from ``preset``
+    """The full default config of ``algo`` (``ppo``, ``sac`` or ``td3``); PPO's from ``preset``
     (:data:`agents.training.presets.PRESETS`, default ``fast``)."""
     algo = algo.lower()
     if algo not in ALGO_DEFAULTS:
@@ -225,11 +243,23 @@ def learning_rate_schedule(value: Any) -> Any:
     return value
 
 
-def algo_kwargs(config: dict[str, Any]) -> dict[str, Any]:
-    """``PPO``/``SAC`` keyword arguments from ``config["hyperparams"]``."""
+def algo_kwargs(config: dict[str, Any], action_dim: int | None = None) -> dict[str, Any]:
+    """``PPO``/``SAC``/``TD3`` keyword arguments from ``config["hyperparams"]``;
+    ``action_noise_std`` (TD3, SAC) becomes SB3's ``NormalActionNoise`` over ``action_dim``
+    actions."""
     import torch
 
     kwargs = copy.deepcopy(config["hyperparams"])
+    if "action_noise_std" in kwargs:
+        std = float(as_number(kwargs.pop("action_noise_std")))
+        if not (std >= 0 and isinstance(action_dim, int) and action_dim >= 1):
+            raise ValueError(f"action_noise_std must be >= 0 (got {std!r}) and needs the "
+                             f"action size (got {action_dim!r})")
+        if std > 0:
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim),
+                                                       np.full(action_dim, std))
     for key in ("learning_rate", "clip_range"):
         if key in kwargs:
             kwargs[key] = learning_rate_schedule(kwargs[key])

@@ -1,4 +1,4 @@
-"""Train a DuckSwim gait (v1 by default) with stable-baselines3 (PPO by default, SAC too).
+"""Train a DuckSwim gait (v1 by default) with stable-baselines3 (PPO by default; SAC, TD3).
 
 :func:`train` runs (or resumes) a run described by one nested config
 (:mod:`agents.training.config`) in the VecEnvs of :mod:`agents.training.envs`;
@@ -56,9 +56,9 @@ def eval_config(config: dict[str, Any]) -> dict[str, Any]:
 
 
 def _algo_class(algo: str):
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import PPO, SAC, TD3
 
-    return {"ppo": PPO, "sac": SAC}[algo]
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
 
 
 def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
@@ -164,7 +164,7 @@ def train(
             venv = VecNormalize(venv, **norm)
         model = algo_cls(env=venv, seed=config["seed"], device=config["device"],
                          tensorboard_log=str(run_dir / "tb"), verbose=verbose,
-                         **algo_kwargs(config))
+                         **algo_kwargs(config, action_dim=venv.action_space.shape[0]))
         if config.get("init_from") is not None:
             warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
