@@ -265,3 +265,60 @@ def test_the_bootstrap_cis_are_reproducible_and_leave_numpys_global_rng_alone():
     first, second = interval_estimate(scores), interval_estimate(scores)
     assert first == second
     assert np.random.random() == expected_next  # noqa: NPY002
+
+
+def test_a_reward_weight_curriculum_ramps_the_training_env_only():
+    """The training env's energy weight goes linearly from start to the env's own value
+    over the scheduled steps; the evaluation env (another env) is left at the env's own."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import configure
+
+    from agents.training.callbacks import RewardWeightCurriculum
+    from agents.training.config import validate_curriculum
+
+    venv = DuckSwimSB3VecEnv(2, energy_cost_weight=0.05)
+    other = DuckSwimSB3VecEnv(1, energy_cost_weight=0.05)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu")
+    model.set_logger(configure(None, []))
+    callback = RewardWeightCurriculum({"energy_cost_weight": {"start": 0.01,
+                                                              "steps": [100, 300]}})
+    callback.init_callback(model)
+    callback.on_training_start({}, {})
+    assert venv.venv.task.energy_cost_weight == pytest.approx(0.01)
+    for steps, expected in ((50, 0.01), (200, 0.03), (300, 0.05), (10_000, 0.05)):
+        model.num_timesteps = steps
+        callback.on_rollout_start()
+        assert venv.venv.task.energy_cost_weight == pytest.approx(expected)
+    assert other.venv.task.energy_cost_weight == 0.05
+    # the reward follows the weight: the energy term is the weight times the power drawn
+    model.num_timesteps = 200
+    callback.on_rollout_start()
+    venv.reset()
+    venv.step_async(np.ones((2, 2), dtype=np.float32))
+    _, _, _, infos = venv.step_wait()
+    drawn = np.maximum(infos[0]["electrical_power"], 0.0).sum()
+    assert infos[0]["reward_energy"] == pytest.approx(-0.03 * drawn)
+    with pytest.raises(ValueError, match="SwimForward has no reward weight 'speed_weight'"):
+        venv.env_method("set_task_weights", speed_weight=0.0)
+    assert venv.venv.task.energy_cost_weight == pytest.approx(0.03)  # left as it was
+    with pytest.raises(ValueError, match=r"curriculum.energy_cost_weight.steps must be two"):
+        validate_curriculum({"energy_cost_weight": {"start": 0.0, "steps": [300, 100]}})
+    with pytest.raises(ValueError, match="not a task reward weight"):
+        validate_curriculum({"gamma": {"start": 0.9, "steps": [0, 1]}})
+    venv.close()
+    other.close()
+
+
+def test_single_envs_get_the_run_env_kwargs_without_the_vector_envs_own():
+    """A run with ``--env num_threads=1`` (the native vector env's kernel threads) must
+    still build its single envs (final comparison, gait figures): they do not take it."""
+    import gymnasium as gym
+
+    import duck_env
+    from agents.training.settings import build_env_kwargs
+
+    kwargs = {"num_threads": 1, "energy_cost_weight": 0.05}
+    assert build_env_kwargs(kwargs) == kwargs
+    single = build_env_kwargs(kwargs, single=True)
+    assert single == {"energy_cost_weight": 0.05}
+    gym.make(duck_env.ENV_ID, **single).close()

@@ -256,6 +256,7 @@ def _fmt_or_dash(value: float | None, digits: int = 0) -> str:
 def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
     """The benchmark's table: one row per setting × env, and the machine it ran on."""
     lines = [
+        "# Multi-seed training benchmark (`duck-benchmark`)", "",
         "| setting | env | seeds | final 30-s distance (m): IQM [95 % CI] | median (range) "
         "| reached the threshold | env steps to it: median (range) | wall s to it: median "
         "(range) | env steps/s: median (range) |",

@@ -81,6 +81,8 @@ def baselines() -> dict[str, tuple[str, Callable[[Any], Any] | Path]]:
         "paper-t0-2": ("paper's drive, t0 = 2 s", lambda env: SinusoidalPolicy(env, period_s=2.0)),
         "bang-bang": ("bang-bang (±1, switching every 0.1 s)",
                       lambda env: HarshDrive("bang_bang", env.unwrapped.dt)),
+        "bang-bang-antiphase": ("bang-bang, feet in antiphase",
+                                lambda env: HarshDrive("bang_bang_antiphase", env.unwrapped.dt)),
         **found,
     }
 
@@ -138,7 +140,7 @@ def gait_figures(env_id: str, policy: Path | Callable[[Any], Any], env_kwargs: d
     from agents.policies.loading import load_policy
     from agents.training.settings import build_env_kwargs
 
-    env = gym.make(env_id, **build_env_kwargs(env_kwargs))
+    env = gym.make(env_id, **build_env_kwargs(env_kwargs, single=True))
     policy = policy(env) if callable(policy) else load_policy(policy, env)
     start = env.unwrapped.init_qpos[:3]  # the hull's reset position (m): no reset noise
     distance, depth, drift = [], [], []

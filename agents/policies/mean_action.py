@@ -3,9 +3,9 @@
 SB3's ``predict(deterministic=True)`` builds a ``torch.distributions.Normal`` (with its
 argument checks) only to take its mean, and switches every module's training mode, on
 every call. An evaluation runs one observation at a time for 1,500 control steps, where
-that bookkeeping costs about as much as the physics (measured: 0.29 ms of SB3 ``predict``
-against 0.16 ms of kernel per step at N = 1). :class:`MeanActionModel` computes the same
-action, the actor's mean clipped to the action space, bit for bit, from the layers alone.
+that bookkeeping costs more than the physics of a step. :class:`MeanActionModel` computes
+the same action, the actor's mean clipped to the action space, bit for bit, from the
+layers alone (``python scripts/benchmark.py --evaluation`` times an evaluation both ways).
 """
 
 from __future__ import annotations

@@ -177,6 +177,49 @@ class KLAdaptiveLearningRate(BaseCallback):
         return True
 
 
+class RewardWeightCurriculum(BaseCallback):
+    """A reward-weight curriculum on the training env only: each weight ``name`` of the
+    task (``energy_cost_weight``, say) goes linearly from ``start`` at env step ``steps[0]``
+    to the env's own value (its ``env_kwargs``, read when training starts) at
+    ``steps[1]``, and stays there; set at the start of each rollout, through the envs'
+    ``set_task_weights``. The evaluation env keeps the env's own value throughout, so the
+    best policy is the best under the final reward."""
+
+    def __init__(self, schedule: dict[str, dict[str, Any]]):
+        super().__init__()
+        self.schedule = {name: (float(item["start"]), int(item["steps"][0]),
+                                int(item["steps"][1])) for name, item in schedule.items()}
+        self.end: dict[str, float] = {}
+        self._applied: dict[str, float] | None = None
+
+    def weights(self, steps: int) -> dict[str, float]:
+        """The weights at env step ``steps``."""
+        out = {}
+        for name, (start, first, last) in self.schedule.items():
+            share = 1.0 if steps >= last else max(steps - first, 0) / max(last - first, 1)
+            out[name] = start + share * (self.end[name] - start)
+        return out
+
+    def _on_training_start(self) -> None:
+        task = self.training_env.get_attr("task", indices=[0])[0]
+        self.end = {name: float(getattr(task, name)) for name in self.schedule}
+        self._apply()
+
+    def _on_rollout_start(self) -> None:
+        self._apply()
+
+    def _apply(self) -> None:
+        weights = self.weights(self.model.num_timesteps)
+        if weights != self._applied:
+            self.training_env.env_method("set_task_weights", **weights)
+            self._applied = weights
+        for name, value in weights.items():
+            self.logger.record(f"curriculum/{name}", value)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 class StopOnBudget(BaseCallback):
     """Run after each evaluation (``EvalCallback(callback_after_eval=...)``): stop the run
     once the evaluation's mean 30-s distance reaches ``distance`` (m) or the run has taken

@@ -31,6 +31,7 @@ Its resolution (:func:`resolve_config`): the algorithm's defaults < the env's
 from __future__ import annotations
 
 import copy
+import math
 import os
 import re
 import time
@@ -75,6 +76,9 @@ COMMON_DEFAULTS: dict[str, Any] = {
     "preset": None,  # PPO: the preset the defaults came from
     # null, or {distance: m, wall_s: s}: stop at the first evaluation past either
     "stop": None,
+    # null, or {<task weight>: {start: w0, steps: [a, b]}}: on the training env only, the
+    # weight goes linearly from w0 at env step a to the env's own value at step b
+    "curriculum": None,
 }
 
 ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -218,6 +222,7 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
     if stop is not None and not (isinstance(stop, dict) and set(stop) <= {"distance", "wall_s"}):
         raise ValueError(f"stop must be null or a mapping of distance (m) and wall_s (s), "
                          f"got {stop!r}")
+    validate_curriculum(config.get("curriculum"))
     period = config.get("clock_period")
     if period is not None and not (isinstance(period, (int, float)) and period > 0):
         raise ValueError(f"clock_period must be null or > 0, got {period!r}")
@@ -229,6 +234,28 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
     if starting and init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
         raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
                          f"{init_from!r}")
+
+
+def validate_curriculum(curriculum: Any) -> None:
+    """``ValueError`` naming the first bad entry of a ``curriculum`` setting."""
+    if curriculum is None:
+        return
+    if not isinstance(curriculum, dict) or not curriculum:
+        raise ValueError(f"curriculum must be null or a mapping of task weights to "
+                         f"{{start, steps}}, got {curriculum!r}")
+    for name, item in curriculum.items():
+        where = f"curriculum.{name}"
+        if not str(name).endswith("_weight"):
+            raise ValueError(f"{where}: not a task reward weight (a *_weight setting)")
+        if not isinstance(item, dict) or set(item) != {"start", "steps"}:
+            raise ValueError(f"{where} must be a mapping of start and steps, got {item!r}")
+        start, steps = as_number(item["start"]), item["steps"]
+        if not (isinstance(start, (int, float)) and math.isfinite(start)):
+            raise ValueError(f"{where}.start must be a finite number, got {item['start']!r}")
+        if not (isinstance(steps, (list, tuple)) and len(steps) == 2
+                and all(isinstance(s, int) and s >= 0 for s in steps) and steps[0] <= steps[1]):
+            raise ValueError(f"{where}.steps must be two env-step counts 0 <= a <= b, got "
+                             f"{steps!r}")
 
 
 def learning_rate_schedule(value: Any) -> Any:

@@ -28,7 +28,7 @@ def _make_env(env_id: str, env_kwargs: dict[str, Any], clock_period: float | Non
     from agents.policies.wrappers import ClockObservation
 
     torch.set_num_threads(torch_threads)
-    env = duck_env.make(env_id, **build_env_kwargs(env_kwargs))
+    env = duck_env.make(env_id, **build_env_kwargs(env_kwargs, single=True))
     if clock_period is not None:
         env = ClockObservation(env, clock_period)
     return Monitor(env)

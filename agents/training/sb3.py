@@ -172,6 +172,7 @@ def train(
         Checkpoint,
         DistanceEvalCallback,
         KLAdaptiveLearningRate,
+        RewardWeightCurriculum,
         SavePolicyDir,
         SessionClock,
         StopOnBudget,
@@ -222,7 +223,9 @@ def train(
             callback=[checkpoint_cb, eval_cb,
                       SessionClock(run_dir, session, checkpoint_cb.save_freq),
                       *([KLAdaptiveLearningRate(**config["adaptive_lr"])]
-                        if config.get("adaptive_lr") else [])],
+                        if config.get("adaptive_lr") else []),
+                      *([RewardWeightCurriculum(config["curriculum"])]
+                        if config.get("curriculum") else [])],
             tb_log_name=algo.upper(),
             reset_num_timesteps=ckpt is None,
             progress_bar=progress_bar,
@@ -322,7 +325,7 @@ def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
         results = compare(config["env_id"], [str(run_dir / "best")],
                           episodes=config["eval"]["final_episodes"], out=run_dir / "eval",
                           names=[f"{config['algo'].upper()} (best)"],
-                          env_kwargs=build_env_kwargs(config["env_kwargs"]))
+                          env_kwargs=build_env_kwargs(config["env_kwargs"], single=True))
         plot_learning_curve(read_eval_log(run_dir / EVAL_LOG), run_dir / "learning_curve.png",
                             title=f"{config['algo'].upper()} on "
                                   f"{config['env_id'].split('/')[-1]}, seed {config['seed']}")
@@ -330,7 +333,7 @@ def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
     specs = [f"model:{run_dir / 'best'}", "baseline:period=1.0,amplitude=60"]
     results = evaluate_and_report(
         specs, episodes=config["eval"]["final_episodes"], seed=0, out=run_dir / "eval",
-        env_kwargs=build_env_kwargs(config["env_kwargs"]), env_id=config["env_id"],
+        env_kwargs=build_env_kwargs(config["env_kwargs"], single=True), env_id=config["env_id"],
         names=[f"{config['algo'].upper()} (best)", None],
     )
     baseline = results["policies"][1]["stats"]["distance"]["mean"]

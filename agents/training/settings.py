@@ -57,9 +57,15 @@ def set_path(config: dict, path: list[str], value: Any) -> None:
     node[path[-1]] = value
 
 
-def build_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """``gymnasium.make`` kwargs from the config's (a ``config`` dict becomes a DuckConfig)."""
-    kwargs = dict(env_kwargs or {})
+# kwargs of the native vector env alone: how a batch is computed, not the MDP
+VECTOR_ONLY_KWARGS = ("num_threads",)
+
+
+def build_env_kwargs(env_kwargs: dict[str, Any], *, single: bool = False) -> dict[str, Any]:
+    """``gymnasium.make`` kwargs from the config's (a ``config`` dict becomes a DuckConfig);
+    ``single``: for a single env, without the vector env's own (``num_threads``)."""
+    kwargs = {key: value for key, value in (env_kwargs or {}).items()
+              if not (single and key in VECTOR_ONLY_KWARGS)}
     if isinstance(kwargs.get("config"), dict):
         kwargs["config"] = DuckConfig.from_dict(kwargs["config"])
     return kwargs

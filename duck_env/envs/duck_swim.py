@@ -411,6 +411,12 @@ class DuckSwimEnv(gym.Env, utils.EzPickle):
         return self._readout.info(self._reading, x_velocity=x_velocity, power=power, terms=terms,
                                   electrical=electrical, y_velocity=y_velocity)
 
+    def set_task_weights(self, **weights: float) -> None:
+        """Change the task's reward weights (its ``*_weight`` fields, e.g.
+        ``energy_cost_weight``) from the next step on, keeping its state: a reward
+        curriculum. ``ValueError`` naming a weight the task does not have or refuses."""
+        self.task = self.task.with_weights(**weights)
+
     # Rendering -------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -138,6 +138,12 @@ class DuckSwimVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._last_obs = np.zeros((self.num_envs,) + self.single_observation_space.shape)
 
+    def set_task_weights(self, **weights: float) -> None:
+        """Change the task's reward weights (its ``*_weight`` fields, e.g.
+        ``energy_cost_weight``) from the next step on, keeping its state: a reward
+        curriculum. ``ValueError`` naming a weight the task does not have or refuses."""
+        self.task = self.task.with_weights(**weights)
+
     def close_extras(self, **kwargs: Any) -> None:
         """``close()``: later calls raise instead of stepping freed state."""
         if hasattr(self, "_guard"):  # (not if __init__ refused its arguments)

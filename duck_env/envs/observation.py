@@ -15,6 +15,17 @@ LAYOUT = {
     "fin_velocity": (16, 18),
 }
 SIZE = 18
+# Name -> what it is, with its unit (as the env docstrings' observation tables say)
+UNITS = {
+    "hull_position": "hull position, world frame (m)",
+    "hull_quat": "hull orientation quaternion (w, x, y, z), world frame (-)",
+    "hull_velocity": "hull linear velocity in the hull frame: forward, left, up (m/s)",
+    "hull_angular_velocity": "hull angular velocity in the hull frame (rad/s)",
+    "shaft_angle": "shaft angle φ, left and right; + = foot aft (rad)",
+    "shaft_velocity": "shaft rate, left and right (rad/s)",
+    "fin_angle": "fin opening angle θ, left and right; 0 = folded flat, π/2 = open (rad)",
+    "fin_velocity": "fin opening rate, left and right (rad/s)",
+}
 
 
 def observation_structure(include_position: bool) -> dict[str, slice]:

@@ -11,6 +11,8 @@ Swimmer-v5 does with ``reward_forward`` and ``reward_ctrl``).
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -55,6 +57,8 @@ class Task:
     ``num_envs`` vehicles (1 for the single env); :meth:`bind` sizes its state first."""
 
     observation_size = 0  # entries the task appends to the observation
+    # (name, what it is with its unit) of each appended entry, in order
+    observation_entries: tuple[tuple[str, str], ...] = ()
 
     def bind(self, num_envs: int) -> None:
         """Allocate per-vehicle state for ``num_envs`` vehicles (called once by the env,
@@ -97,6 +101,24 @@ class Task:
     def terminated(self, step: StepResult) -> np.ndarray:
         """(n,) bool: the task is over for these vehicles (e.g. a target reached)."""
         return np.zeros(len(step.x_velocity), dtype=bool)
+
+    def with_weights(self, **weights: float) -> Task:
+        """A copy with the reward weights ``weights`` (its ``*_weight`` fields) changed and
+        its per-vehicle state kept (shared), checked as a new task's are; ``ValueError``
+        naming a weight the task does not have, or a value it refuses."""
+        names = sorted(f.name for f in dataclasses.fields(self) if f.name.endswith("_weight")) \
+            if dataclasses.is_dataclass(self) else []
+        for name in weights:
+            if name not in names:
+                raise ValueError(f"{type(self).__name__} has no reward weight {name!r} "
+                                 f"(its weights: {names})")
+        task = copy.copy(self)
+        for name, value in weights.items():
+            object.__setattr__(task, name, value)  # frozen dataclasses too
+        post_init = getattr(task, "__post_init__", None)
+        if post_init is not None:
+            post_init()
+        return task
 
 
 def with_task_entries(space: spaces.Box, task: Task) -> spaces.Box:

@@ -59,6 +59,10 @@ class HoldHeading(Task):
         """e = ψ_c − ψ (n,) wrapped to [−π, π) (rad)."""
         return wrap_angle(self.target - hull_heading(outputs, index))
 
+    observation_entries = (
+        ("sin_heading_error", "sine of the heading error, target less hull heading (-)"),
+        ("cos_heading_error", "cosine of the heading error (-)"))
+
     def observation(self, outputs, index) -> np.ndarray:
         error = self.heading_error(outputs, index)
         return np.stack([np.sin(error), np.cos(error)], axis=-1)

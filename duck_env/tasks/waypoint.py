@@ -87,6 +87,13 @@ class ReachWaypoint(Task):
         """Target minus hull origin (n, 2), world axes (m)."""
         return self.target - outputs.xpos[:, index.hull_body, :2]
 
+    observation_entries = (
+        ("sin_bearing_error", "sine of the target's bearing from the hull less the hull's "
+                              "heading (-)"),
+        ("cos_bearing_error", "cosine of that bearing error (-)"),
+        ("target_distance", "horizontal distance to the target, capped at "
+                            "MAX_TARGET_DISTANCE (m)"))
+
     def observation(self, outputs, index) -> np.ndarray:
         offset = self._offset(outputs, index)
         # e: the target's bearing from the hull less the hull's heading, in [−π, π)

@@ -1,0 +1,123 @@
+"""Write the documentation site's per-env pages (``docs/envs/``) from the registered specs.
+
+Each page says what a user of the env needs, read off the env itself: how to make it
+(single and native vector), its spec (entry points, horizon, ``reward_threshold``,
+registered kwargs), the action and the observation entry by entry with their units, the
+task's reward (its docstring), and the control step and episode length.
+
+    python scripts/env_pages.py            # (re)write docs/envs/
+    python scripts/env_pages.py --check    # exit 1 if a page is not what the envs say
+
+``tests/test_docs.py`` runs the check, so the pages cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+
+import duck_env
+from duck_env.envs.observation import UNITS
+
+PAGES = Path(__file__).resolve().parents[1] / "docs" / "envs"
+THRESHOLD_NOTE = {
+    duck_env.ENV_ID: "the return of a 30-s episode at 1.5 × the paper's drive (8.625 m), "
+                     "read off the multi-seed benchmark ([training.md](../training.md))",
+}
+
+
+def page_name(env_id: str) -> str:
+    return env_id.split("/")[-1].lower()
+
+
+def env_page(env_id: str) -> str:
+    """The Markdown page of ``env_id``."""
+    spec = gym.spec(env_id)
+    env = gym.make(env_id)
+    raw = env.unwrapped
+    task = raw.task
+    name = env_id.split("/")[-1]
+    lines = [f"# {name}", ""]
+    if env_id == duck_env.ENV_ID_V0:
+        lines += ["The original vehicle, kept so that its results replay; its defaults are "
+                  "not a buildable vehicle ([v0.md](../v0.md)). Use DuckSwim-v1.", ""]
+    lines += ["```python", "import gymnasium as gym", "",
+              f'env = gym.make("duck_env:{env_id}")',
+              "# N vehicles in one process, their hydrodynamics batched in one kernel call",
+              f'envs = gym.make_vec("duck_env:{env_id}", num_envs=64, '
+              'vectorization_mode="vector_entry_point")', "```", ""]
+    threshold = ("none yet (no multi-seed benchmark of this env)"
+                 if spec.reward_threshold is None else
+                 f"{spec.reward_threshold:g}: {THRESHOLD_NOTE.get(env_id, '')}")
+    kwargs = ", ".join(f"`{k}={v!r}`" for k, v in spec.kwargs.items()) or "none"
+    lines += [
+        "| | |", "|---|---|",
+        f"| entry point | `{spec.entry_point}` |",
+        f"| vector entry point | `{spec.vector_entry_point}` |",
+        f"| control step | {raw.dt * 1e3:g} ms ({raw.frame_skip} physics substeps of "
+        f"{raw.config.timestep * 1e3:g} ms) |",
+        f"| episode | {raw.episode_seconds:g} s, `max_episode_steps` "
+        f"{spec.max_episode_steps} |",
+        f"| `reward_threshold` | {threshold} |",
+        f"| registered kwargs | {kwargs} |",
+        f"| task | `{type(task).__module__}.{type(task).__name__}` |",
+        f"| action | `{env.action_space}`: the left and right servo commands (a fraction "
+        "of the stall torque) |",
+        f"| observation | `Box` of {env.observation_space.shape[0]} floats (below) |", "",
+        "## Observation", "", "| entries | name | what (unit) |", "|---|---|---|"]
+    for key, where in raw.observation_structure.items():
+        lines.append(f"| {where.start}-{where.stop - 1} | `{key}` | {UNITS[key]} |")
+    start = max(where.stop for where in raw.observation_structure.values())
+    for offset, (key, what) in enumerate(task.observation_entries):
+        lines.append(f"| {start + offset} | `{key}` | {what} |")
+    lines += ["", "## Reward and termination", "",
+              inspect.cleandoc(type(task).__doc__ or ""), "",
+              "A simulation that diverges terminates the episode with "
+              '`info["diverged"]` set; the episode is truncated at its time limit.', ""]
+    env.close()
+    return "\n".join(lines)
+
+
+def index_page() -> str:
+    lines = ["# The environments", "",
+             "Every env is registered on `import duck_env` (or `gym.make(\"duck_env:...\")`) "
+             "with a native vector env. These pages are written from the envs by "
+             "`python scripts/env_pages.py`.", "", "```{toctree}", ":maxdepth: 1", ""]
+    lines += [page_name(env_id) for env_id in duck_env.ENV_IDS]
+    return "\n".join([*lines, "```", ""])
+
+
+def pages() -> dict[Path, str]:
+    out = {PAGES / "index.md": index_page()}
+    for env_id in duck_env.ENV_IDS:
+        out[PAGES / f"{page_name(env_id)}.md"] = env_page(env_id)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--check", action="store_true",
+                        help="only compare the committed pages with the envs")
+    args = parser.parse_args(argv)
+    stale = []
+    for path, text in pages().items():
+        if args.check:
+            if not path.exists() or path.read_text() != text:
+                stale.append(path)
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+    if stale:
+        print("out of date (run python scripts/env_pages.py): "
+              + ", ".join(str(p) for p in stale), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
