@@ -367,3 +367,37 @@ def test_task_envs_get_their_own_hyperparameter_defaults():
     explicit = resolve_config("ppo", overrides={"env_id": "duck_env/DuckHeading-v1"},
                               assignments=["hyperparams.gamma=0.999"], preset="zoo")
     assert explicit["hyperparams"]["gamma"] == 0.999
+
+
+def test_a_resume_survives_eval_files_torn_by_a_kill(tmp_path):
+    """A run SIGKILLed while SB3 writes evaluations.npz (in place) or while an eval_log.csv
+    row is written leaves torn files; the resume keeps the whole rows up to its checkpoint,
+    drops the torn one, and warns that the torn .npz's evaluations stay in the CSV only."""
+    from types import SimpleNamespace
+
+    from agents.training.run_files import append_eval_log
+    from agents.training.sb3 import _rewind_eval_logs
+
+    log = tmp_path / "eval_log.csv"
+    for steps, ret in ((1000, 5.0), (2000, 9.0), (3000, 12.0)):
+        append_eval_log(log, {"timesteps": steps, "mean_return": ret, "std_return": 0.0,
+                              "mean_distance": ret / 50, "std_distance": 0.0, "wall_s": 1.0})
+    with log.open("a") as handle:
+        handle.write("4000,13.")  # a torn last row
+    (tmp_path / "eval_npz").mkdir()
+    whole = tmp_path / "eval_npz" / "evaluations.npz"
+    np.savez(whole, timesteps=[1000, 2000, 3000], results=[[5.0], [9.0], [12.0]],
+             ep_lengths=[[100], [100], [100]])
+    whole.write_bytes(whole.read_bytes()[:40])  # torn mid-write
+    callback = SimpleNamespace(best_mean_reward=-np.inf, evaluations_timesteps=[],
+                               evaluations_results=[], evaluations_length=[])
+    with pytest.warns(UserWarning, match="unreadable"):
+        _rewind_eval_logs(tmp_path, callback, steps=2500)
+    assert read_eval_log(log)["timesteps"].tolist() == [1000, 2000]
+    assert callback.best_mean_reward == 9.0 and callback.evaluations_timesteps == []
+    # a whole .npz is rewound to the checkpoint
+    np.savez(whole, timesteps=[1000, 2000, 3000], results=[[5.0], [9.0], [12.0]],
+             ep_lengths=[[100], [100], [100]])
+    _rewind_eval_logs(tmp_path, callback, steps=2500)
+    assert callback.evaluations_timesteps == [1000, 2000]
+    assert callback.evaluations_results == [[5.0], [9.0]]

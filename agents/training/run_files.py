@@ -71,11 +71,11 @@ def read_eval_log(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not path.exists():
         return {key: np.zeros(0) for key in EVAL_LOG_FIELDS}
     with path.open() as handle:
-        rows = [row for row in csv.DictReader(handle) if _complete(row)]
+        rows = [row for row in csv.DictReader(handle) if complete_eval_row(row)]
     return {key: np.array([float(r[key]) for r in rows]) for key in EVAL_LOG_FIELDS}
 
 
-def _complete(row: dict[str, str | None]) -> bool:
+def complete_eval_row(row: dict[str, str | None]) -> bool:
     """A whole eval_log.csv row (a run killed mid-write leaves a torn last line)."""
     try:
         return all(np.isfinite(float(row[key])) for key in EVAL_LOG_FIELDS)

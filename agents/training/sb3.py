@@ -17,6 +17,8 @@ import platform
 import shutil
 import sys
 import time
+import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +39,7 @@ from agents.training.run_files import (
     MODEL_FILE,
     VECNORM_FILE,
     append_eval_log,
+    complete_eval_row,
     latest_checkpoint,
     read_config,
     read_eval_log,
@@ -63,24 +66,39 @@ def _algo_class(algo: str):
 
 def _rewind_eval_logs(run_dir: Path, eval_cb: Any, steps: int) -> None:
     """On resume: drop evaluations made after the checkpoint (a killed run may have some),
-    keep the earlier ones in ``eval_log.csv`` and ``evaluations.npz``, and the best score."""
+    keep the earlier ones in ``eval_log.csv`` and ``evaluations.npz``, and the best score.
+    A run killed mid-write leaves a torn last CSV row (dropped) or a torn ``.npz`` (SB3
+    writes it in place): its earlier evaluations then stay in ``eval_log.csv`` only, with
+    a warning, rather than the resume failing."""
     path = run_dir / EVAL_LOG
     if path.exists():
         with path.open() as handle:
-            rows = [r for r in csv.DictReader(handle) if float(r["timesteps"]) <= steps]
-        path.unlink()
+            rows = [r for r in csv.DictReader(handle)
+                    if complete_eval_row(r) and float(r["timesteps"]) <= steps]
+        partial = path.with_name(path.name + ".partial")
+        partial.unlink(missing_ok=True)
         for row in rows:
-            append_eval_log(path, row)
+            append_eval_log(partial, row)
         if rows:
+            os.replace(partial, path)  # whole, or the old file stays (a kill here)
             eval_cb.best_mean_reward = max(float(r["mean_return"]) for r in rows)
+        else:
+            path.unlink()
     npz = run_dir / "eval_npz" / "evaluations.npz"
     if npz.exists():
-        data = np.load(npz)
-        keep = data["timesteps"] <= steps
-        eval_cb.evaluations_timesteps = data["timesteps"][keep].tolist()
-        eval_cb.evaluations_results = data["results"][keep].tolist()
-        eval_cb.evaluations_length = data["ep_lengths"][keep].tolist()
-
+        try:
+            with np.load(npz) as data:
+                keep = data["timesteps"] <= steps
+                timesteps = data["timesteps"][keep].tolist()
+                results = data["results"][keep].tolist()
+                lengths = data["ep_lengths"][keep].tolist()
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            warnings.warn(f"{npz} is unreadable ({error}; a run killed while writing it): "
+                          f"its evaluations stay in {EVAL_LOG} only", stacklevel=2)
+            return
+        eval_cb.evaluations_timesteps = timesteps
+        eval_cb.evaluations_results = results
+        eval_cb.evaluations_length = lengths
 
 
 def train(
