@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> None:
                              "(default: 1 and the CPUs available)")
     parser.add_argument("--ppo-steps", type=int, default=0,
                         help="also time PPO training (fast and zoo presets) for this many "
-                             "env steps on the native and dummy VecEnvs")
+                             "env steps on the native VecEnv")
     parser.add_argument("--evaluation", action="store_true",
                         help="also time one in-training evaluation with SB3's predict and "
                              "with the lean mean-action predict")

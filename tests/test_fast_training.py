@@ -193,10 +193,14 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
     assert baselines["bang-bang"]["metric"] == pytest.approx(8.50, abs=0.01)
     assert baselines["paper-t0-2"]["metric"] < baselines["paper-t0-1"]["metric"]
     assert "Open-loop baselines" in (out / "summary.md").read_text()
-    # a second call with the same folder runs nothing again
+    # a second call with the same folder runs nothing again, nor scores the baselines again
+    index["baselines"][0]["final"]["metric"] = 123.0  # a mark a new scoring would undo
+    (out / "runs.json").write_text(json.dumps(index))
     main(["--settings", "ppo-fast", "sac", "--seeds", "0", "--out", str(out),
           "--set", "total_timesteps=2048", "--final-episodes", "1"])
-    assert len(json.loads((out / "runs.json").read_text())["runs"]) == 2
+    again = json.loads((out / "runs.json").read_text())
+    assert len(again["runs"]) == 2
+    assert again["baselines"][0]["final"]["metric"] == 123.0
 
 
 def test_the_forward_reward_telescopes_to_the_distance_swum():

@@ -64,8 +64,8 @@ SETTINGS: dict[str, Setting] = {
 }
 
 
-# The open-loop references of the forward task: the paper's drive, the plain bang-bang
-# stroke and the best stroke CMA-ES found (scripts/search_stroke.py; committed)
+# The open-loop references of the forward task: the paper's drive, the bang-bang strokes
+# and the best stroke CMA-ES found (scripts/search_stroke.py; committed)
 CMA_STROKE = Path(__file__).resolve().parents[1] / "pretrained" / "cma_stroke_duckswim_v1"
 
 
@@ -87,8 +87,11 @@ def baselines() -> dict[str, tuple[str, Callable[[Any], Any] | Path]]:
     }
 
 
-def score_baselines(env_ids: list[str], episodes: int = 10) -> list[dict[str, Any]]:
-    """The open-loop strokes scored as the runs' gaits are, on the forward-task envs."""
+def score_baselines(env_ids: list[str], episodes: int = 10,
+                    scored: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """The open-loop strokes scored as the runs' gaits are, on the forward-task envs; rows
+    already in ``scored`` (a previous call's, by name) are kept, not scored again."""
+    kept = {row["name"]: row for row in scored or []}
     rows = []
     for env_id in env_ids:
         if env_id not in (duck_env.ENV_ID, duck_env.ENV_ID_V0):
@@ -96,9 +99,10 @@ def score_baselines(env_ids: list[str], episodes: int = 10) -> list[dict[str, An
         for name, (label, policy) in baselines().items():
             if isinstance(policy, Path) and env_id != duck_env.ENV_ID:
                 continue  # the stroke was searched on v1
-            rows.append({"name": f"{name}_{env_id.split('/')[-1]}", "baseline": name,
-                         "label": label, "env_id": env_id,
-                         "final": gait_figures(env_id, policy, {}, episodes)})
+            row_name = f"{name}_{env_id.split('/')[-1]}"
+            rows.append(kept.get(row_name) or {
+                "name": row_name, "baseline": name, "label": label, "env_id": env_id,
+                "final": gait_figures(env_id, policy, {}, episodes)})
     return rows
 
 
@@ -175,7 +179,8 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
                   final_episodes: int = 10) -> dict[str, Any]:
     """Train every setting × env × seed in ``out`` (each run in ``out/runs/<name>``) and
     write ``out/runs.json`` and ``out/raw/<name>.csv``; ``assignments`` (``a.b=v``) apply
-    to every run after the setting's own. Runs already in ``runs.json`` are kept, not
+    to every run after the setting's own; then score the open-loop baselines
+    (:func:`score_baselines`). Runs and baselines already in ``runs.json`` are kept, not
     re-run, so a killed benchmark continues where it stopped."""
     from tqdm import tqdm
 
@@ -225,6 +230,7 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
             "setting_detail": asdict(setting),
         })
         index_path.write_text(json.dumps(index, indent=1))
-    index["baselines"] = score_baselines(env_ids, final_episodes)
+    # as the runs: baselines already scored in runs.json are kept
+    index["baselines"] = score_baselines(env_ids, final_episodes, index.get("baselines"))
     index_path.write_text(json.dumps(index, indent=1))
     return index

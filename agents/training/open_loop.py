@@ -77,7 +77,7 @@ def swim_distances(venv: gym.vector.VectorEnv, strokes: list[FourierStroke],
     # every candidate from the same start: one seed for all sub-envs
     _, info = venv.reset(seed=[seed] * venv.num_envs)
     start = np.array(info["x_position"], dtype=np.float64)  # the hull's x after the reset
-    dt = float(venv.get_attr("dt")[0]) if hasattr(venv, "get_attr") else float(venv.dt)
+    dt = float(venv.get_attr("dt")[0])
     steps = int(round(venv.get_attr("episode_seconds")[0] / dt))
     clock = np.arange(steps) * dt
     # (T, N, 2), float32 as FourierStroke.predict gives them (the same episode as a rollout)
@@ -114,9 +114,9 @@ def search_stroke(settings: StrokeSearch, progress: bool = True) -> FourierStrok
     bar = tqdm(total=settings.episodes, unit="episode", desc="CMA-ES stroke",
                disable=not progress)
     for k, period in enumerate(settings.start_periods):
-        x0 = np.zeros(n)
-        x0[0] = period
-        x0[1 + 1 + h] = x0[1 + (1 + 2 * h) + 1 + h] = 1.0  # b_1 of each foot: sin(2πt/T0)
+        coefficients = np.zeros((2, 1 + 2 * h))  # per foot [c, a_1..a_H, b_1..b_H]
+        coefficients[:, 1 + h] = 1.0  # b_1: each foot on sin(2π t / T0)
+        x0 = np.concatenate([[period], coefficients.ravel()])
         es = cma.CMAEvolutionStrategy(x0, settings.sigma0, {
             "popsize": settings.popsize, "seed": settings.seed + k + 1,  # cma: seed 0 = clock
             "bounds": [low.tolist(), high.tolist()], "verbose": -9,
