@@ -206,8 +206,7 @@ def evaluation_seconds(repeats: int) -> dict[str, float]:
 
     from agents.policies.mean_action import MeanActionModel
     from agents.training.config import algo_kwargs, default_config
-    from agents.training.envs import make_vec_env
-    from agents.training.sb3 import eval_config
+    from agents.training.envs import eval_config, make_vec_env
 
     config = default_config("ppo")
     torch.set_num_threads(config["torch_threads"])

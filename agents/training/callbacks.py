@@ -68,20 +68,29 @@ class DistanceEvalCallback(EvalCallback):
         if self._distances:
             returns = self.evaluations_results[-1] if self.evaluations_results else [
                 self.last_mean_reward]
-            row = {
-                "timesteps": self.num_timesteps,
-                "mean_return": float(np.mean(returns)),
-                "std_return": float(np.std(returns)),
-                "mean_distance": float(np.mean(self._distances)),
-                "std_distance": float(np.std(self._distances)),
-                "wall_s": round(time.time() - self.t0, 1),
-            }
-            append_eval_log(self.csv_path, row)
-            if not sys.stdout.isatty():
-                print(f"eval at {row['timesteps']:,} steps ({row['wall_s']:.0f} s): return "
-                      f"{row['mean_return']:.1f}, 30-s distance {row['mean_distance']:.3f} m",
-                      flush=True)
+            self._log_row(self.num_timesteps, returns, self._distances)
         return keep_going
+
+    def _log_row(self, timesteps: int, returns: list[float], distances: list[float]) -> None:
+        """Append one evaluation (of the policy at ``timesteps`` env steps) to the CSV, with
+        the wall seconds since training started; print it when not on a terminal."""
+        row = {
+            "timesteps": int(timesteps),
+            "mean_return": float(np.mean(returns)),
+            "std_return": float(np.std(returns)),
+            "mean_distance": float(np.mean(distances)),
+            "std_distance": float(np.std(distances)),
+            "wall_s": round(time.time() - self.t0, 1),
+        }
+        append_eval_log(self.csv_path, row)
+        if not sys.stdout.isatty():
+            print(f"eval at {row['timesteps']:,} steps ({row['wall_s']:.0f} s): return "
+                  f"{row['mean_return']:.1f}, 30-s distance {row['mean_distance']:.3f} m",
+                  flush=True)
+
+    def close(self) -> None:
+        """Nothing to release (:class:`~agents.training.background_eval.BackgroundDistanceEval`
+        stops its worker here)."""
 
 
 class Checkpoint(CheckpointCallback):

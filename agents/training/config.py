@@ -14,7 +14,8 @@ The run is described by one nested config (a dict, written to ``<run>/config.yam
 * ``env_kwargs``: ``gymnasium.make`` keyword arguments of the env; ``config`` may be a
   nested dict of :class:`duck_env.DuckConfig` fields (``{mechanism: {torque_limit: 2.0}}``);
 * ``eval``: ``freq`` (env steps), ``episodes`` (run side by side in one native vector env),
-  ``final_episodes``; ``checkpoint_freq`` (env steps);
+  ``final_episodes``, ``background`` (evaluate in a worker process, overlapped with
+  training: :mod:`agents.training.background_eval`); ``checkpoint_freq`` (env steps);
 * ``preset`` (PPO: ``fast`` or ``zoo``, :mod:`agents.training.presets`),
   ``stagger_episodes`` (the first episodes cut at staggered lengths, native VecEnv) and
   ``adaptive_lr`` (null, or ``{target_kl, min_lr, max_lr}``: the KL-adaptive learning
@@ -65,7 +66,9 @@ COMMON_DEFAULTS: dict[str, Any] = {
     "clock_period": None,
     "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "clip_reward": 10.0},
     "env_kwargs": {},
-    "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10},
+    # background: evaluate in a worker process while training goes on
+    # (agents.training.background_eval; the same evaluations, sooner)
+    "eval": {"freq": 20_000, "episodes": 3, "final_episodes": 10, "background": False},
     "checkpoint_freq": 50_000,
     # warm start: a policy folder (model.zip + vecnormalize.pkl) whose weights and
     # observation statistics the run starts from (rl-zoo's --trained-agent); null: fresh
@@ -209,6 +212,7 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
         raise ValueError(
             f"vec_env must be 'subproc', 'dummy' or 'native', got {config['vec_env']!r}"
         )
+    validate_eval(config["eval"])
     stagger = config.get("stagger_episodes", False)  # a run from before it has none
     if not isinstance(stagger, bool):
         raise ValueError(f"stagger_episodes must be true or false, got {stagger!r}")
@@ -242,6 +246,26 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
     if starting and init_from is not None and not (Path(init_from) / MODEL_FILE).exists():
         raise ValueError(f"init_from must be a policy folder holding {MODEL_FILE}, got "
                          f"{init_from!r}")
+
+
+def validate_eval(section: Any) -> None:
+    """``ValueError`` naming the first invalid entry of the ``eval`` section."""
+    if not isinstance(section, dict):
+        raise ValueError(f"eval must be a mapping of freq, episodes, final_episodes, "
+                         f"background; got {section!r}")
+    unknown = set(section) - {"freq", "episodes", "final_episodes", "background"}
+    if unknown:
+        raise ValueError(f"eval: unknown keys {sorted(unknown)} (allowed: freq, episodes, "
+                         f"final_episodes, background)")
+    for key in ("freq", "episodes", "final_episodes"):
+        value = section.get(key)
+        if value is not None and not (isinstance(value, int) and not isinstance(value, bool)
+                                      and value >= 1):
+            raise ValueError(f"eval.{key} must be an integer >= 1, got {value!r}")
+    # a run from before it has none
+    if not isinstance(section.get("background", False), bool):
+        raise ValueError(f"eval.background must be true or false, got "
+                         f"{section['background']!r}")
 
 
 def validate_curriculum(curriculum: Any) -> None:

@@ -67,3 +67,42 @@ def make_vec_env(config: dict[str, Any], n_envs: int | None = None, kind: str | 
             os.environ.setdefault(var, "1")
         return SubprocVecEnv([thunk] * n_envs)
     return DummyVecEnv([thunk] * n_envs)
+
+
+def normalize_kwargs(config: dict[str, Any]) -> dict[str, Any] | None:
+    """``VecNormalize`` arguments of the run (``config["normalize"]``, its ``gamma`` the
+    algorithm's), or None when it normalizes neither observations nor rewards."""
+    norm = dict(config["normalize"] or {})
+    if not (norm.get("norm_obs") or norm.get("norm_reward")):
+        return None
+    gamma = config["hyperparams"].get("gamma")
+    if gamma is not None:
+        norm["gamma"] = gamma
+    return norm
+
+
+def eval_config(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` for the evaluation env: on the native VecEnv its few vehicles run on one
+    kernel thread (measured: 1,500 steps of 3 vehicles took 0.99 s on one, 1.15 s on two)."""
+    if vec_env_kind(config) != "native" or "num_threads" in config["env_kwargs"]:
+        return config
+    return {**config, "env_kwargs": {**config["env_kwargs"], "num_threads": 1}}
+
+
+def make_eval_env(config: dict[str, Any]):
+    """The evaluation VecEnv of a run, seeded ``seed + 10_000`` once (later evaluations
+    go on from its RNG). SB3 syncs VecNormalize statistics along identical wrapper chains,
+    so it is of the training env's kind when that adds a VecMonitor (native): its
+    ``eval.episodes`` vehicles then run side by side, one kernel call and one policy call
+    per step for all of them. Normalized runs get a ``VecNormalize`` that never updates
+    its statistics (they are the training env's, copied in before each evaluation)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    kind = "native" if vec_env_kind(config) == "native" else "dummy"
+    env = make_vec_env(eval_config(config), kind=kind,
+                       n_envs=config["eval"]["episodes"] if kind == "native" else 1)
+    env.seed(config["seed"] + 10_000)
+    norm = normalize_kwargs(config)
+    if norm is not None:
+        env = VecNormalize(env, training=False, **{**norm, "norm_reward": False})
+    return env

@@ -6,7 +6,8 @@
   adapted to a KL divergence of 0.01 per update (rsl_rl's rule,
   :class:`agents.training.callbacks.KLAdaptiveLearningRate`), gamma 0.99, gae_lambda 0.95,
   max grad norm 1.0; the envs' first episodes are cut at staggered lengths so their resets
-  never fall in one update (legged_gym's random initial episode length); 400k steps.
+  never fall in one update (legged_gym's random initial episode length); one evaluation
+  episode every 20k steps, in a worker process beside training; 400k steps.
   Chosen by measurement (docs/training.md, the settings tried and rejected).
 * ``zoo``: rl-baselines3-zoo's PPO Swimmer settings, duck-train's defaults before: 4 envs ×
   1024 steps, minibatch 256, 10 epochs, learning rate 6e-4, gamma 0.9999, gae_lambda 0.98,
@@ -30,9 +31,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "adaptive_lr": {"target_kl": 0.01, "min_lr": 1e-5, "max_lr": 1e-2},
         "checkpoint_freq": 100_000,
         # one episode per evaluation (a deterministic policy's episodes differ only by the
-        # ±1e-3 reset noise), the cheap in-training signal; the final comparison and the
-        # benchmark score 10 seeded episodes
-        "eval": {"freq": 20_000, "episodes": 1},
+        # ±1e-3 reset noise), the cheap in-training signal, run in a worker process while
+        # training goes on; the final comparison and the benchmark score 10 seeded episodes
+        "eval": {"freq": 20_000, "episodes": 1, "background": True},
         "hyperparams": {
             "policy": "MlpPolicy",
             "n_steps": 64,

@@ -32,7 +32,11 @@ from agents.policies.safe_policy import (
     has_safe_files,
 )
 from agents.training.config import algo_kwargs, validate_config
-from agents.training.envs import make_vec_env, vec_env_kind
+from agents.training.envs import (
+    make_eval_env,
+    make_vec_env,
+    normalize_kwargs,
+)
 from agents.training.run_files import (
     CONFIG_FILE,
     EVAL_LOG,
@@ -48,14 +52,6 @@ from agents.training.run_files import (
     write_config,
 )
 from agents.training.settings import build_env_kwargs
-
-
-def eval_config(config: dict[str, Any]) -> dict[str, Any]:
-    """``config`` for the evaluation env: on the native VecEnv its few vehicles run on one
-    kernel thread (measured: 1,500 steps of 3 vehicles took 0.99 s on one, 1.15 s on two)."""
-    if vec_env_kind(config) != "native" or "num_threads" in config["env_kwargs"]:
-        return config
-    return {**config, "env_kwargs": {**config["env_kwargs"], "num_threads": 1}}
 
 
 def _algo_class(algo: str):
@@ -169,23 +165,12 @@ def train(
     write_config(config, config_path)
 
     torch.set_num_threads(config["torch_threads"])
-    algo, n_envs, gamma = config["algo"], config["n_envs"], config["hyperparams"].get("gamma")
-    norm = dict(config["normalize"] or {})
-    use_norm = bool(norm.get("norm_obs") or norm.get("norm_reward"))
-    if gamma is not None:
-        norm["gamma"] = gamma
+    algo, n_envs = config["algo"], config["n_envs"]
+    norm = normalize_kwargs(config)
+    use_norm = norm is not None
 
     venv = make_vec_env(config, stagger=config.get("stagger_episodes", False))
-    # SB3 syncs VecNormalize statistics along identical wrapper chains: the eval env must
-    # be of the same kind as the training env when that adds a VecMonitor (native). A
-    # native eval env runs its episodes side by side, one vehicle each: one kernel call
-    # and one policy call per step for all of them.
-    eval_kind = "native" if vec_env_kind(config) == "native" else "dummy"
-    eval_venv = make_vec_env(eval_config(config), n_envs=config["eval"]["episodes"]
-                             if eval_kind == "native" else 1, kind=eval_kind)
-    eval_venv.seed(config["seed"] + 10_000)
-    if use_norm:
-        eval_venv = VecNormalize(eval_venv, training=False, **{**norm, "norm_reward": False})
+    eval_venv = make_eval_env(config)
     algo_cls = _algo_class(algo)
     if ckpt is not None:
         steps, model_path, vecnorm_path, buffer_path = ckpt
@@ -209,6 +194,7 @@ def train(
         if config.get("init_from") is not None:
             warm_start(model, venv if use_norm else None, Path(config["init_from"]))
 
+    from agents.training.background_eval import BackgroundDistanceEval
     from agents.training.callbacks import (
         Checkpoint,
         DistanceEvalCallback,
@@ -234,7 +220,9 @@ def train(
                        f"python {sys.version.split()[0]}",
         }
 
-    eval_cb = DistanceEvalCallback(
+    background = bool(config["eval"].get("background"))
+    eval_class = BackgroundDistanceEval if background else DistanceEvalCallback
+    eval_cb = eval_class(
         eval_venv,
         n_eval_episodes=config["eval"]["episodes"],
         eval_freq=max(config["eval"]["freq"] // n_envs, 1),
@@ -246,6 +234,7 @@ def train(
         csv_path=run_dir / EVAL_LOG,
         t0=t0,
         callback_after_eval=StopOnBudget(**config["stop"]) if config.get("stop") else None,
+        **({"config": config} if background else {}),
     )
     if ckpt is not None:
         _rewind_eval_logs(run_dir, eval_cb, int(model.num_timesteps))
@@ -258,19 +247,22 @@ def train(
     )
     remaining = config["total_timesteps"] - start_steps
     record_session(run_dir, session(False))  # a run killed from here on keeps a record
-    if remaining > 0:
-        model.learn(
-            total_timesteps=remaining,
-            callback=[checkpoint_cb, eval_cb,
-                      SessionClock(run_dir, session, checkpoint_cb.save_freq),
-                      *([KLAdaptiveLearningRate(**config["adaptive_lr"])]
-                        if config.get("adaptive_lr") else []),
-                      *([RewardWeightCurriculum(config["curriculum"])]
-                        if config.get("curriculum") else [])],
-            tb_log_name=algo.upper(),
-            reset_num_timesteps=ckpt is None,
-            progress_bar=progress_bar,
-        )
+    try:
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=[checkpoint_cb, eval_cb,
+                          SessionClock(run_dir, session, checkpoint_cb.save_freq),
+                          *([KLAdaptiveLearningRate(**config["adaptive_lr"])]
+                            if config.get("adaptive_lr") else []),
+                          *([RewardWeightCurriculum(config["curriculum"])]
+                            if config.get("curriculum") else [])],
+                tb_log_name=algo.upper(),
+                reset_num_timesteps=ckpt is None,
+                progress_bar=progress_bar,
+            )
+    finally:
+        eval_cb.close()
     summary = session(True)
     save_policy_dir(model, run_dir / "final", config)
     if not (run_dir / "best" / MODEL_FILE).exists():

@@ -1,0 +1,253 @@
+"""Evaluations in a worker process, overlapped with training (``eval.background``).
+
+A synchronous evaluation stops training for its episodes: with the fast preset one
+1,500-step episode of one vehicle every 20k env steps, about a fifth of a run's wall time
+(py-spy, docs/training.md). :class:`BackgroundDistanceEval` hands a snapshot of the
+policy (its weights and the observation statistics) to a worker process, which runs the
+episodes on its own copy of the seeded evaluation env while training goes on.
+
+Every snapshot is evaluated, in order, on the same env sequence as
+:class:`~agents.training.callbacks.DistanceEvalCallback` would: the same figures for the
+same env steps, the same best policy, only sooner in wall time. When a snapshot is due
+while the previous one is still out, training waits for that result first, so the worker
+never falls behind. ``eval_log.csv`` gives each evaluation the env steps of its snapshot
+and the wall seconds at which its result came back; a new best saves the snapshot's
+policy, not the one training has moved on to.
+"""
+
+from __future__ import annotations
+
+import copy
+import multiprocessing
+import os
+import traceback
+from contextlib import contextmanager
+from typing import Any
+
+import cloudpickle
+import numpy as np
+
+from agents.training.callbacks import DistanceEvalCallback
+
+Snapshot = tuple[int, dict[str, Any], Any]  # env steps, policy state_dict, obs statistics
+
+
+def _evaluate(model: Any, env: Any, episodes: int) -> tuple[list, list, list, list]:
+    """``episodes`` deterministic episodes of ``model`` (SB3's ``evaluate_policy``):
+    returns, lengths, 30-s distances (m) and any ``is_success`` flags."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    distances: list[float] = []
+    successes: list[Any] = []
+
+    def collect(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+        if locals_["done"]:
+            # the hull starts at x = 0; the final step's info holds its end position
+            distances.append(float(locals_["info"]["x_position"]))
+            if locals_["info"].get("is_success") is not None:
+                successes.append(locals_["info"]["is_success"])
+
+    rewards, lengths = evaluate_policy(model, env, n_eval_episodes=episodes,
+                                       deterministic=True, return_episode_rewards=True,
+                                       warn=False, callback=collect)
+    return rewards, lengths, distances, successes
+
+
+def _serve(connection, config: dict[str, Any], policy_spec: bytes) -> None:
+    """The worker: build the run's evaluation env and policy once, then evaluate each
+    snapshot it receives (``None`` ends it); reply ``("result", ...)`` or
+    ``("error", traceback)``."""
+    try:
+        # lowest priority: the worker runs in the time training leaves idle (its Python
+        # between kernel calls, its updates) instead of preempting a kernel thread, which
+        # stalls the whole batch step
+        os.nice(19)
+        import torch
+
+        from agents.policies.mean_action import MeanActionModel
+        from agents.training.envs import make_eval_env
+
+        torch.set_num_threads(config["torch_threads"])
+        policy_class, data = cloudpickle.loads(policy_spec)
+        policy = policy_class(**data)  # as SB3's BasePolicy.load builds a saved policy
+        model = MeanActionModel(policy)
+        env = make_eval_env(config)
+    except BaseException:  # noqa: BLE001 - every failure goes back to the trainer
+        connection.send(("error", traceback.format_exc()))
+        return
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:  # the trainer is gone (killed): nothing left to evaluate for
+            return
+        if message is None:
+            return
+        timesteps, weights, obs_rms = message
+        try:
+            policy.load_state_dict(weights)
+            if obs_rms is not None:
+                env.obs_rms = obs_rms
+            result = _evaluate(model, env, config["eval"]["episodes"])
+            connection.send(("result", (timesteps, *result)))
+        except BaseException:  # noqa: BLE001
+            connection.send(("error", traceback.format_exc()))
+
+
+class EvaluationWorker:
+    """A worker process (``spawn``: no forked kernel threads or torch state) evaluating
+    the policy snapshots of one run, one at a time."""
+
+    def __init__(self, config: dict[str, Any], policy: Any):
+        spec = cloudpickle.dumps((type(policy), policy._get_constructor_parameters()))
+        context = multiprocessing.get_context("spawn")
+        self._connection, child = context.Pipe()
+        self._process = context.Process(target=_serve, args=(child, config, spec),
+                                        daemon=True, name="duck-train evaluation")
+        self._process.start()
+        child.close()
+        self.pending: Snapshot | None = None
+
+    @property
+    def busy(self) -> bool:
+        """Whether a snapshot is out and its result not yet taken."""
+        return self.pending is not None
+
+    def submit(self, snapshot: Snapshot) -> None:
+        if self.busy:
+            raise RuntimeError("the evaluation worker is busy: take its result first")
+        self._connection.send(snapshot)
+        self.pending = snapshot
+
+    def result(self, wait: bool) -> tuple[Snapshot, tuple] | None:
+        """The pending snapshot and its result (env steps, returns, lengths, distances,
+        successes); None if it is not back and ``wait`` is False."""
+        if not self.busy or not (wait or self._connection.poll()):
+            return None
+        try:
+            kind, payload = self._connection.recv()
+        except EOFError:
+            raise RuntimeError(f"the evaluation worker died (exit code "
+                               f"{self._process.exitcode})") from None
+        if kind == "error":
+            raise RuntimeError(f"the evaluation worker failed:\n{payload}")
+        snapshot, self.pending = self.pending, None
+        return snapshot, payload
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            try:
+                self._connection.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self._process.join(timeout=10)
+            if self._process.is_alive():
+                self._process.kill()
+        self._connection.close()
+
+
+class BackgroundDistanceEval(DistanceEvalCallback):
+    """:class:`DistanceEvalCallback` whose evaluations run in an :class:`EvaluationWorker`
+    (module docstring): the same evaluations and best policy, overlapped with training.
+    ``config``: the run's (the worker builds its evaluation env from it, as
+    :func:`agents.training.envs.make_eval_env`). Call :meth:`close` when training ends."""
+
+    def __init__(self, *args, config: dict[str, Any], **kwargs):
+        super().__init__(*args, **kwargs)
+        self.config = config
+        self._worker: EvaluationWorker | None = None
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        if self._worker is None:
+            self._worker = EvaluationWorker(self.config, self.model.policy)
+
+    def _snapshot(self) -> Snapshot:
+        weights = {name: value.detach().clone()
+                   for name, value in self.model.policy.state_dict().items()}
+        vecnorm = self.model.get_vec_normalize_env()
+        return (int(self.num_timesteps), weights,
+                None if vecnorm is None else copy.deepcopy(vecnorm.obs_rms))
+
+    def _on_step(self) -> bool:
+        worker = self._worker
+        keep_going = True
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            if worker.busy:  # the previous one first: the worker never falls behind
+                keep_going = self._take(*worker.result(wait=True))
+            if keep_going:
+                worker.submit(self._snapshot())
+        elif worker.busy:
+            back = worker.result(wait=False)
+            if back is not None:
+                keep_going = self._take(*back)
+        return keep_going
+
+    def _on_training_end(self) -> None:
+        if self._worker is not None and self._worker.busy:
+            self._take(*self._worker.result(wait=True))
+
+    def close(self) -> None:
+        """Stop the worker process."""
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
+
+    @contextmanager
+    def _in_model(self, snapshot: Snapshot):
+        """The model holds ``snapshot``'s weights, observation statistics and step count
+        inside the block (to save it), its own again after."""
+        steps, weights, obs_rms = snapshot
+        policy, vecnorm = self.model.policy, self.model.get_vec_normalize_env()
+        own_weights = {name: value.detach().clone()
+                       for name, value in policy.state_dict().items()}
+        own_rms = None if vecnorm is None else vecnorm.obs_rms
+        own_steps = self.model.num_timesteps
+        policy.load_state_dict(weights)
+        if vecnorm is not None:
+            vecnorm.obs_rms = obs_rms
+        self.model.num_timesteps = steps
+        try:
+            yield
+        finally:
+            policy.load_state_dict(own_weights)
+            if vecnorm is not None:
+                vecnorm.obs_rms = own_rms
+            self.model.num_timesteps = own_steps
+
+    def _take(self, snapshot: Snapshot, result: tuple) -> bool:
+        """Record an evaluation as SB3's ``EvalCallback._on_step`` does after its
+        episodes, for the snapshot's env steps; returns whether training goes on."""
+        timesteps, rewards, lengths, distances, successes = result
+        self._distances = distances
+        self.last_mean_distance = float(np.mean(distances)) if distances else None
+        if self.last_mean_distance is not None:
+            self.logger.record("eval/distance_30s", self.last_mean_distance)
+        if self.log_path is not None:
+            self.evaluations_timesteps.append(timesteps)
+            self.evaluations_results.append(rewards)
+            self.evaluations_length.append(lengths)
+            extra = {}
+            if successes:
+                self.evaluations_successes.append(successes)
+                extra = {"successes": self.evaluations_successes}
+            np.savez(self.log_path, timesteps=self.evaluations_timesteps,
+                     results=self.evaluations_results, ep_lengths=self.evaluations_length,
+                     **extra)
+        mean_reward = float(np.mean(rewards))
+        self.last_mean_reward = mean_reward
+        self.logger.record("eval/mean_reward", mean_reward)
+        self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
+        if successes:
+            self.logger.record("eval/success_rate", float(np.mean(successes)))
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+        self._log_row(timesteps, rewards, distances)
+        keep_going = True
+        if mean_reward > self.best_mean_reward:
+            self.best_mean_reward = mean_reward
+            if self.callback_on_new_best is not None:
+                with self._in_model(snapshot):
+                    keep_going = self.callback_on_new_best.on_step()
+        if self.callback is not None:
+            keep_going = keep_going and self._on_event()
+        return keep_going
