@@ -14,7 +14,10 @@ each ``--threads`` count, Gymnasium's SyncVectorEnv/AsyncVectorEnv of single env
 SubprocVecEnv (at N = 2, two worker processes) and Swimmer-v5's SyncVectorEnv.
 ``--ppo-steps K`` adds PPO training frames/s of the ``fast`` and ``zoo`` presets on the
 native VecEnv. ``--evaluation`` adds the seconds of one in-training evaluation with SB3's
-``predict`` and with the lean mean-action predict. ``--onboard 1 16 64`` adds the cost
+``predict`` and with the lean mean-action predict. ``--background-eval K`` trains the
+``fast`` preset for K env steps (seed 0) with its evaluations in the training process and
+in a background worker (``eval.background``), in interleaved rounds, and checks that both
+made the same evaluations. ``--onboard 1 16 64`` adds the cost
 of the onboard observation (``observation_mode="onboard"``, noise and 0-40 ms delays on)
 beside ground truth: env steps/s of the single env and of the native vector env at each
 size, in interleaved rounds. ``--json``/``--markdown`` save the results.
@@ -234,6 +237,46 @@ def evaluation_seconds(repeats: int) -> dict[str, float]:
     return result
 
 
+def background_evaluation_seconds(steps: int, repeats: int) -> dict[str, float]:
+    """Learning seconds of a ``steps``-step ``fast`` run (seed 0) with its evaluations in
+    the training process and in a background worker, interleaved, ``repeats`` rounds
+    (best and median); both must log the same evaluations (env steps, returns,
+    distances) to the last digit."""
+    import csv
+    import tempfile
+
+    from agents.training.config import resolve_config
+    from agents.training.sb3 import train
+
+    seconds: dict[str, list[float]] = {"inline": [], "background": []}
+    logs: dict[str, list[dict[str, str]]] = {}
+    for _ in range(repeats):
+        for name in seconds:
+            config = resolve_config("ppo", assignments=[
+                f"total_timesteps={steps}", f"eval.background={str(name == 'background').lower()}"])
+            with tempfile.TemporaryDirectory() as folder:
+                summary = train(config, Path(folder) / "run", progress_bar=False,
+                                final_eval=False)
+                with open(Path(folder) / "run" / "eval_log.csv") as handle:
+                    logs[name] = [{k: v for k, v in row.items() if k != "wall_s"}
+                                  for row in csv.DictReader(handle)]
+            seconds[name].append(summary["wall_s_this_session"])
+            print(f"{name}: {seconds[name][-1]:.1f} s", flush=True)
+        if logs["inline"] != logs["background"]:
+            raise RuntimeError("the inline and background runs logged different evaluations")
+    result = {}
+    for name, values in seconds.items():
+        result[f"learning_s_{name}_best"] = min(values)
+        result[f"learning_s_{name}_median"] = float(np.median(values))
+    result["ratio_background_to_inline_best"] = (result["learning_s_background_best"]
+                                                 / result["learning_s_inline_best"])
+    result["ratio_background_to_inline_median"] = (result["learning_s_background_median"]
+                                                   / result["learning_s_inline_median"])
+    for key, value in result.items():
+        print(f"{key}: {value:.3f}", flush=True)
+    return result
+
+
 ENV = {"id": duck_env.ENV_ID}  # the env timed (set by --env-id)
 
 
@@ -300,6 +343,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--evaluation", action="store_true",
                         help="also time one in-training evaluation with SB3's predict and "
                              "with the lean mean-action predict")
+    parser.add_argument("--background-eval", type=int, default=0, metavar="STEPS",
+                        help="also time a STEPS-step fast-preset run with its evaluations "
+                             "in the training process and in a background worker")
     parser.add_argument("--markdown", type=Path, default=None)
     parser.add_argument("--onboard", type=int, nargs="*", default=None,
                         help="env counts (1: the single env) for the onboard-observation "
@@ -400,6 +446,8 @@ def main(argv: list[str] | None = None) -> None:
         result["ppo_frames_per_s"] = ppo_frames_per_second(["fast", "zoo"], args.ppo_steps)
     if args.evaluation:
         result.update(evaluation_seconds(args.repeats))
+    if args.background_eval:
+        result.update(background_evaluation_seconds(args.background_eval, args.repeats))
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2))
     if args.markdown is not None:

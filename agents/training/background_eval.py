@@ -61,7 +61,8 @@ def _serve(connection, config: dict[str, Any], policy_spec: bytes) -> None:
         # lowest priority: the worker runs in the time training leaves idle (its Python
         # between kernel calls, its updates) instead of preempting a kernel thread, which
         # stalls the whole batch step
-        os.nice(19)
+        if hasattr(os, "nice"):  # POSIX
+            os.nice(19)
         import torch
 
         from agents.policies.mean_action import MeanActionModel
