@@ -178,3 +178,19 @@ def test_the_gait_table_runs_each_gait_on_its_own_inputs_under_each_condition():
     result = judge(Gait("steering", BASELINE, duck_env.HEADING_ENV_ID), "exact", 1)
     assert result["episodes"] == 1 and result["success"] == 1 and not result["diverged"]
     assert cell(result) == f"{result['success']}/1"
+
+
+def test_a_gait_trained_with_kernel_threads_runs_on_single_envs(tmp_path):
+    """A run's ``num_threads`` (a native vector env option: how a batch is computed, not
+    the MDP) is in its config's env_kwargs; the single envs of the onboard table must not
+    be handed it, and keep every other option."""
+    from agents.evaluation.onboard import gait_of
+
+    (tmp_path / "config.yaml").write_text(
+        "env_id: duck_env/DuckSwim-v1\nenv_kwargs:\n  energy_cost_weight: 0.05\n"
+        "  num_threads: 1\n")
+    gait = gait_of(tmp_path)
+    assert gait.env_kwargs == {"energy_cost_weight": 0.05}
+    import duck_env
+
+    duck_env.make(gait.env_id, **gait.env_kwargs).close()

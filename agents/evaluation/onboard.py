@@ -22,6 +22,7 @@ import yaml
 import duck_env
 from agents.evaluation.rollouts import rollout
 from agents.evaluation.tasks import judged_by_task, task_rollout
+from duck_env.envs.options import VECTOR_ONLY_OPTIONS
 from duck_env.sensing import SensorSuite
 
 CONDITIONS = ("exact", "sensor noise", "noise + 0-40 ms latency")
@@ -47,8 +48,10 @@ def gait_of(folder: str | Path) -> Gait:
     config = yaml.safe_load(config_file.read_text()) if config_file.exists() else {}
     name = folder.name if folder.name not in ("best", "final") else \
         f"{folder.parent.name}/{folder.name}"
-    return Gait(name, str(folder), config.get("env_id", duck_env.ENV_ID),
-                dict(config.get("env_kwargs") or {}))
+    # the run's vector-env options (num_threads) do not apply to the single envs here
+    kwargs = {key: value for key, value in (config.get("env_kwargs") or {}).items()
+              if key not in VECTOR_ONLY_OPTIONS}
+    return Gait(name, str(folder), config.get("env_id", duck_env.ENV_ID), kwargs)
 
 
 def condition_kwargs(env_kwargs: dict[str, Any], env_id: str, condition: str,

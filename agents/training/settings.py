@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from duck_env import DuckConfig
+from duck_env.envs.options import VECTOR_ONLY_OPTIONS
 
 
 def parse_assignment(text: str) -> tuple[list[str], Any]:
@@ -58,7 +59,7 @@ def set_path(config: dict, path: list[str], value: Any) -> None:
 
 
 # kwargs of the native vector env alone: how a batch is computed, not the MDP
-VECTOR_ONLY_KWARGS = ("num_threads",)
+VECTOR_ONLY_KWARGS = VECTOR_ONLY_OPTIONS
 
 
 def build_env_kwargs(env_kwargs: dict[str, Any], *, single: bool = False) -> dict[str, Any]:

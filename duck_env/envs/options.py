@@ -289,6 +289,9 @@ def option_help() -> dict[str, str]:
 
 
 ALL_OPTIONS = frozenset(field.name for field in dataclasses.fields(EnvOptions))
+# options of the native vector env alone: how a batch is computed, not the MDP (a
+# training run's env_kwargs may hold one; a single env of that run refuses it)
+VECTOR_ONLY_OPTIONS = ("num_threads",)
 
 V0 = EnvVersion(
     number=0, default_config=DuckConfig.v0, default_frame_skip=lambda config: 4,
