@@ -94,6 +94,11 @@ def _serve(connection, config: dict[str, Any], policy_spec: bytes) -> None:
             connection.send(("error", traceback.format_exc()))
 
 
+def _weights(policy: Any) -> dict[str, Any]:
+    """A copy of ``policy``'s state_dict that later updates of the policy leave alone."""
+    return {name: value.detach().clone() for name, value in policy.state_dict().items()}
+
+
 class EvaluationWorker:
     """A worker process (``spawn``: no forked kernel threads or torch state) evaluating
     the policy snapshots of one run, one at a time."""
@@ -163,8 +168,7 @@ class BackgroundDistanceEval(DistanceEvalCallback):
             self._worker = EvaluationWorker(self.config, self.model.policy)
 
     def _snapshot(self) -> Snapshot:
-        weights = {name: value.detach().clone()
-                   for name, value in self.model.policy.state_dict().items()}
+        weights = _weights(self.model.policy)
         vecnorm = self.model.get_vec_normalize_env()
         return (int(self.num_timesteps), weights,
                 None if vecnorm is None else copy.deepcopy(vecnorm.obs_rms))
@@ -199,8 +203,7 @@ class BackgroundDistanceEval(DistanceEvalCallback):
         inside the block (to save it), its own again after."""
         steps, weights, obs_rms = snapshot
         policy, vecnorm = self.model.policy, self.model.get_vec_normalize_env()
-        own_weights = {name: value.detach().clone()
-                       for name, value in policy.state_dict().items()}
+        own_weights = _weights(policy)
         own_rms = None if vecnorm is None else vecnorm.obs_rms
         own_steps = self.model.num_timesteps
         policy.load_state_dict(weights)

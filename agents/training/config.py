@@ -225,10 +225,7 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
         if config["algo"] != "ppo" or not isinstance(adaptive, dict):
             raise ValueError(f"adaptive_lr must be null or, for PPO, a mapping of target_kl, "
                              f"min_lr, max_lr; got {adaptive!r}")
-        unknown = set(adaptive) - {"target_kl", "min_lr", "max_lr", "factor"}
-        if unknown:
-            raise ValueError(f"adaptive_lr: unknown keys {sorted(unknown)} (allowed: "
-                             f"target_kl, min_lr, max_lr, factor)")
+        check_known_keys("adaptive_lr", adaptive, ("target_kl", "min_lr", "max_lr", "factor"))
     stop = config.get("stop")
     if stop is not None and not (isinstance(stop, dict) and set(stop) <= {"distance", "wall_s"}):
         raise ValueError(f"stop must be null or a mapping of distance (m) and wall_s (s), "
@@ -248,15 +245,20 @@ def validate_config(config: dict[str, Any], *, starting: bool = True) -> None:
                          f"{init_from!r}")
 
 
+def check_known_keys(name: str, section: dict[str, Any], allowed: tuple[str, ...]) -> None:
+    """``ValueError`` naming the keys of config section ``name`` that are not ``allowed``."""
+    unknown = set(section) - set(allowed)
+    if unknown:
+        raise ValueError(f"{name}: unknown keys {sorted(unknown)} (allowed: "
+                         f"{', '.join(allowed)})")
+
+
 def validate_eval(section: Any) -> None:
     """``ValueError`` naming the first invalid entry of the ``eval`` section."""
     if not isinstance(section, dict):
         raise ValueError(f"eval must be a mapping of freq, episodes, final_episodes, "
                          f"background; got {section!r}")
-    unknown = set(section) - {"freq", "episodes", "final_episodes", "background"}
-    if unknown:
-        raise ValueError(f"eval: unknown keys {sorted(unknown)} (allowed: freq, episodes, "
-                         f"final_episodes, background)")
+    check_known_keys("eval", section, ("freq", "episodes", "final_episodes", "background"))
     for key in ("freq", "episodes", "final_episodes"):
         value = section.get(key)
         if value is not None and not (isinstance(value, int) and not isinstance(value, bool)
