@@ -378,3 +378,36 @@ def test_task_gaits_chain_writes_its_files_and_counts_seeds(tmp_path):
     assert not (tmp_path / "waypoint" / "clones").exists()
     with pytest.raises(ValueError, match="no task figures"):
         run_task_gaits("duck_env/DuckSwim-v1", [0], tmp_path / "forward")
+
+
+def test_the_evaluation_tallies_each_episodes_electrical_energy():
+    """The evaluation's energy is the time integral of the servos' positive electrical
+    power, episode by episode and env by env (E = Σ max(P, 0)·Δt over the 20-ms steps),
+    its distance the end x position and its duration the episode's 0.5 s."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.training.callbacks import EvalEpisodes
+
+    venv = DuckSwimSB3VecEnv(2, episode_seconds=0.5)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", seed=0)
+    figures, by_hand = EvalEpisodes(), {0: [], 1: []}
+    running = {0: 0.0, 1: 0.0}
+
+    def both(locals_, globals_):
+        figures(locals_, globals_)
+        i, info = locals_["i"], locals_["info"]
+        running[i] += np.maximum(info["electrical_power"], 0.0).sum() * 0.02
+        if locals_["done"]:
+            by_hand[i].append((running[i], info["x_position"]))
+            running[i] = 0.0
+
+    evaluate_policy(model, venv, n_eval_episodes=4, deterministic=False, callback=both,
+                    warn=False)
+    expected = np.array(sorted(by_hand[0] + by_hand[1]))
+    assert len(figures.energies) == 4 and all(e > 0 for e in figures.energies)
+    tallied = np.array(sorted(zip(figures.energies, figures.distances, strict=True)))
+    np.testing.assert_allclose(tallied, expected, rtol=1e-12)
+    assert figures.durations == pytest.approx([0.5] * 4)
+    venv.close()
+

@@ -27,30 +27,21 @@ from typing import Any
 import cloudpickle
 import numpy as np
 
-from agents.training.callbacks import DistanceEvalCallback
+from agents.training.callbacks import DistanceEvalCallback, EvalEpisodes
 
 Snapshot = tuple[int, dict[str, Any], Any]  # env steps, policy state_dict, obs statistics
 
 
-def _evaluate(model: Any, env: Any, episodes: int) -> tuple[list, list, list, list]:
+def _evaluate(model: Any, env: Any, episodes: int) -> tuple[list, list, EvalEpisodes]:
     """``episodes`` deterministic episodes of ``model`` (SB3's ``evaluate_policy``):
-    returns, lengths, 30-s distances (m) and any ``is_success`` flags."""
+    returns, lengths and the episodes' figures (distances, energies, successes)."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    distances: list[float] = []
-    successes: list[Any] = []
-
-    def collect(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
-        if locals_["done"]:
-            # the hull starts at x = 0; the final step's info holds its end position
-            distances.append(float(locals_["info"]["x_position"]))
-            if locals_["info"].get("is_success") is not None:
-                successes.append(locals_["info"]["is_success"])
-
+    figures = EvalEpisodes()
     rewards, lengths = evaluate_policy(model, env, n_eval_episodes=episodes,
                                        deterministic=True, return_episode_rewards=True,
-                                       warn=False, callback=collect)
-    return rewards, lengths, distances, successes
+                                       warn=False, callback=figures)
+    return rewards, lengths, figures
 
 
 def _serve(connection, config: dict[str, Any], policy_spec: bytes) -> None:
@@ -125,8 +116,8 @@ class EvaluationWorker:
         self.pending = snapshot
 
     def result(self, wait: bool) -> tuple[Snapshot, tuple] | None:
-        """The pending snapshot and its result (env steps, returns, lengths, distances,
-        successes); None if it is not back and ``wait`` is False."""
+        """The pending snapshot and its result (env steps, returns, lengths,
+        :class:`EvalEpisodes`); None if it is not back and ``wait`` is False."""
         if not self.busy or not (wait or self._connection.poll()):
             return None
         try:
@@ -221,11 +212,9 @@ class BackgroundDistanceEval(DistanceEvalCallback):
     def _take(self, snapshot: Snapshot, result: tuple) -> bool:
         """Record an evaluation as SB3's ``EvalCallback._on_step`` does after its
         episodes, for the snapshot's env steps; returns whether training goes on."""
-        timesteps, rewards, lengths, distances, successes = result
-        self._distances = distances
-        self.last_mean_distance = float(np.mean(distances)) if distances else None
-        if self.last_mean_distance is not None:
-            self.logger.record("eval/distance_30s", self.last_mean_distance)
+        timesteps, rewards, lengths, episodes = result
+        distances, successes = episodes.distances, episodes.successes
+        self._record(episodes)
         if self.log_path is not None:
             self.evaluations_timesteps.append(timesteps)
             self.evaluations_results.append(rewards)

@@ -3,6 +3,7 @@ with the distance swum, checkpoints that keep one replay buffer."""
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -34,30 +35,71 @@ class SavePolicyDir(BaseCallback):
         return True
 
 
+class EvalEpisodes:
+    """Per-episode figures of an SB3 ``evaluate_policy`` run, gathered by its per-step
+    ``callback``: the 30-s distance (m; the hull starts at x = 0, the final step's info
+    holds its end position), the servos' electrical energy (J: positive power only, as
+    the reward counts it; NaN where the env reports no electrical power), the episode's
+    duration (s) and any ``is_success`` flags."""
+
+    def __init__(self):
+        self.distances: list[float] = []
+        self.energies: list[float] = []
+        self.durations: list[float] = []
+        self.successes: list[Any] = []
+        self._energy: dict[int, float] = {}  # per env index, of the episode under way
+        self._time: dict[int, float] = {}
+
+    def __call__(self, locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+        i, info = locals_["i"], locals_["info"]
+        now = float(info["time"])
+        power = info.get("electrical_power")
+        drawn = math.nan if power is None else float(np.maximum(power, 0.0).sum())
+        self._energy[i] = self._energy.get(i, 0.0) + drawn * (now - self._time.get(i, 0.0))
+        self._time[i] = now
+        if locals_["done"]:
+            self.distances.append(float(info["x_position"]))
+            self.energies.append(self._energy.pop(i))
+            self.durations.append(self._time.pop(i))
+            if info.get("is_success") is not None:
+                self.successes.append(info["is_success"])
+
+
 class DistanceEvalCallback(EvalCallback):
-    """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m),
-    appends every evaluation to ``<run>/eval_log.csv`` and, when the output is not a
-    terminal (a log file, CI), prints one line per evaluation, since the progress bar
-    shows nothing there."""
+    """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m) and,
+    where the env reports the servos' power, their electrical cost of transport
+    (``eval/electrical_cost_of_transport``, J/m), appends every evaluation to
+    ``<run>/eval_log.csv`` and, when the output is not a terminal (a log file, CI), prints
+    one line per evaluation, since the progress bar shows nothing there."""
 
     def __init__(self, *args, csv_path: Path, t0: float, **kwargs):
         super().__init__(*args, **kwargs)
         self.csv_path, self.t0 = Path(csv_path), t0
-        self._distances: list[float] = []
+        self._episodes = EvalEpisodes()
         self.last_mean_distance: float | None = None  # m, of the newest evaluation
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
         super()._log_success_callback(locals_, globals_)
+        self._episodes(locals_, globals_)
         if locals_["done"]:
-            # The hull starts at x = 0; the final step's info holds its end position.
-            self._distances.append(float(locals_["info"]["x_position"]))
-            self.last_mean_distance = float(np.mean(self._distances))
+            # the parent calls its callback_after_eval before this class sees the
+            # evaluation end: keep the figures up to date episode by episode
+            self._record(self._episodes)
+
+    def _record(self, episodes: EvalEpisodes) -> None:
+        """Log the newest evaluation's figures (and keep its mean distance for the
+        callback after it)."""
+        self.last_mean_distance = (float(np.mean(episodes.distances)) if episodes.distances
+                                   else None)
+        if self.last_mean_distance is not None:
             self.logger.record("eval/distance_30s", self.last_mean_distance)
+            energy, distance = np.sum(episodes.energies), np.sum(episodes.distances)
+            if np.isfinite(energy) and distance > 0:
+                self.logger.record("eval/electrical_cost_of_transport",
+                                   float(energy / distance))
 
     def _on_step(self) -> bool:
-        self._distances = []
-        # the distances are collected while the parent evaluates, before it calls its
-        # callback_after_eval: compute their mean as they come (_log_success_callback).
+        self._episodes = EvalEpisodes()
         # The parent evaluates self.model: in its place, the same model with a lean
         # deterministic predict (the same actions; agents.policies.mean_action)
         model, self.model = self.model, MeanActionModel(self.model)
@@ -65,10 +107,10 @@ class DistanceEvalCallback(EvalCallback):
             keep_going = super()._on_step()
         finally:
             self.model = model
-        if self._distances:
+        if self._episodes.distances:
             returns = self.evaluations_results[-1] if self.evaluations_results else [
                 self.last_mean_reward]
-            self._log_row(self.num_timesteps, returns, self._distances)
+            self._log_row(self.num_timesteps, returns, self._episodes.distances)
         return keep_going
 
     def _log_row(self, timesteps: int, returns: list[float], distances: list[float]) -> None:
