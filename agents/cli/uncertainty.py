@@ -1,0 +1,81 @@
+"""``duck-uncertainty``: uncertainty bands on the headline numbers.
+
+    duck-uncertainty                         # 64 + 80 vehicles on 2 workers; docs/uncertainty.md
+    duck-uncertainty --samples 16 --trajectories 2 --out /tmp/unc
+    duck-uncertainty --report-only           # the page again from docs/uncertainty/results.json
+
+Samples the fin model's uncertain coefficients over their sourced ranges (a seeded Latin
+hypercube for the 5-95 % bands, Morris trajectories for the sensitivities), runs the
+paper's drive at t0 = 1 and 2 s and every committed gait on each sampled vehicle, and
+writes ``OUT/uncertainty.md``, ``OUT/uncertainty/{bands,morris}.png`` and
+``OUT/uncertainty/results.json``. The study and the page are :mod:`agents.uncertainty`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="duck-uncertainty", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, default=64,
+                        help="Latin-hypercube vehicles for the bands (default 64)")
+    parser.add_argument("--trajectories", type=int, default=8,
+                        help="Morris trajectories, each factors + 1 vehicles (default 8)")
+    parser.add_argument("--levels", type=int, default=4, help="Morris grid levels (default 4)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (default: 2, or the CPUs if fewer)")
+    parser.add_argument("--out", default="docs", help="folder of uncertainty.md (default docs)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--report-only", action="store_true",
+                        help="write the page and plots again from OUT/uncertainty/"
+                             "results.json, running nothing")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(argv)
+    for name in ("samples", "trajectories", "levels", "workers"):
+        if getattr(args, name) < (1 if name == "workers" else 2):
+            raise SystemExit(f"--{name} must be >= {1 if name == 'workers' else 2}, got "
+                             f"{getattr(args, name)}")
+    from agents.uncertainty.report import rewrite_report, write_report
+
+    if args.report_only:
+        print(f"wrote {rewrite_report(args.out)}")
+        return 0
+    from agents.uncertainty.study import (
+        check_ranges,
+        evaluate_all,
+        evaluate_sample,
+        latin_hypercube,
+        morris_design,
+        morris_indices,
+        nominal_values,
+    )
+
+    check_ranges()
+    command = shlex.join(["duck-uncertainty", *argv])
+    progress = not args.quiet
+    nominal = evaluate_sample(nominal_values())
+    lhs = latin_hypercube(args.samples, args.seed)
+    lhs_results = evaluate_all(lhs, args.workers, progress, "Latin hypercube")
+    morris = morris_design(args.trajectories, args.seed, args.levels)
+    morris_results = evaluate_all(morris, args.workers, progress, "Morris")
+    indices = morris_indices(morris, morris_results, args.seed, args.levels)
+    settings = {"samples": args.samples, "trajectories": args.trajectories,
+                "levels": args.levels, "seed": args.seed, "workers": args.workers}
+    page = write_report(args.out, command, nominal, lhs, lhs_results, morris,
+                        morris_results, indices, settings)
+    print(f"{command}\nwrote {page}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

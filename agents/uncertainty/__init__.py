@@ -1,0 +1,1 @@
+"""Uncertainty bands on the headline numbers: ``duck-uncertainty`` (study.py, report.py)."""
