@@ -21,7 +21,12 @@ import pytest
 
 from agents.tank import references as ref
 from agents.tank import report
-from agents.tank.rigs import env_aspect_ratio, plate_added_mass, steady_fin
+from agents.tank.rigs import (
+    env_aspect_ratio,
+    fin_pair_strokes,
+    plate_added_mass,
+    steady_fin,
+)
 from duck_env import DuckConfig
 
 # The tolerances these tests state (the page states the same: checked below).
@@ -179,8 +184,29 @@ def test_duck_tank_writes_its_page(tmp_path, capsys):
         assert f"(validation/{figure}.png)" in page
         assert (tmp_path / "validation" / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
     for heading in ("### Normal force", "### Chordwise force", "### Stall",
-                    "## Normal plate", "## Plate accelerated from rest", "## All cases"):
+                    "## Normal plate", "## Plate accelerated from rest",
+                    "## The vehicle's own fin pair", "## All cases"):
         assert heading in page
     assert not re.search(r"\bnan\b", page, flags=re.IGNORECASE)
     assert "does not depend on aspect ratio" in page  # today's constant C_D and C_A
     assert "duck-tank --out" in capsys.readouterr().out
+
+
+def test_the_vehicles_fin_pair_gives_net_thrust_growing_as_the_stroke_speed_squared():
+    """Drag-based paddling on the held hull: the pairs open on the power stroke and fold on
+    the recovery, so the cycle-mean force is forward; quasi-steady drag goes as U², so
+    halving t0 multiplies it by about 4 (not exactly: the first 0.1-0.3 s of a stroke are
+    spent opening); the positive shaft work per cycle is at least the net work (mean power
+    × t0); both backends give the same numbers."""
+    fast, slow = fin_pair_strokes(1.0), fin_pair_strokes(2.0)
+    for strokes in (fast, slow):
+        assert strokes.mean_thrust > 0.0 and strokes.impulse_per_stroke > 0.0
+        assert strokes.open_share > 0.5 and strokes.folded_share > 0.5
+        assert 0.0 < strokes.open_delay < strokes.period / 2
+        assert 0.0 < strokes.fold_delay < strokes.period / 2
+        assert strokes.work_per_cycle >= strokes.mean_power * strokes.period
+    assert 3.0 < fast.mean_thrust / slow.mean_thrust < 6.0
+    c, numpy = (fin_pair_strokes(1.0, cycles=1, backend=b) for b in ("c", "numpy"))
+    np.testing.assert_allclose(c.numbers(), numpy.numbers(), rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="period must be > 0 s"):
+        fin_pair_strokes(0.0)

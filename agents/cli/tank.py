@@ -7,7 +7,9 @@ Rigs run the env's own force code (the compiled kernel and the NumPy reference):
 held in a steady stream at α = 0-90° (normal and chordwise force, centre of pressure)
 against Pelletier & Mueller (2000) and Ortiz et al. (2015); the normal plate's C_D against
 aspect ratio (DNV-RP-H103 Table B-2) and Reynolds number (Hoerner); a plate accelerated
-from rest, its added-mass coefficient against aspect ratio (DNV Table A-2). Writes
+from rest, its added-mass coefficient against aspect ratio (DNV Table A-2); the vehicle's
+own fin pairs on the paper's drive with the hull held (thrust, work per cycle, fold
+timing; ducks' paddling work as an order of magnitude). Writes
 ``OUT/validation.md`` and its plots in ``OUT/validation/``. The rigs and the page are
 :mod:`agents.tank`.
 """

@@ -107,3 +107,13 @@ def dnv_added_mass(aspect_ratio: float) -> float:
         raise ValueError(f"b/a = {aspect_ratio!r} is outside DNV Table A-2's finite rows "
                          f"[{ratios[0]:g}, {ratios[-1]:g}]")
     return float(np.interp(aspect_ratio, ratios, [table[r] for r in ratios]))
+
+
+RIBAK = Source(
+    "Ribak et al. 2010",
+    "G. Ribak, J. G. Swallow & D. R. Jones, *PLoS ONE* 5:e12565 (2010)",
+    "diving ducks holding station at 1.5 m depth; a blade-element model of their feet, not "
+    "a force measurement; feet larger than the env's fins, strokes faster")
+# both feet: work per paddling cycle (J) and mean power (W), mean ± s.d.
+RIBAK_WORK_PER_CYCLE = (1.1, 0.2)
+RIBAK_POWER = (3.7, 0.5)

@@ -25,13 +25,16 @@ from agents.tank.rigs import (
     STREAM_SPEED,
     WATER_KINEMATIC_VISCOSITY,
     AddedMassPoint,
+    FinPairStrokes,
     SteadyFinSweep,
     env_aspect_ratio,
     env_fin,
+    fin_pair_strokes,
     plate_added_mass,
     steady_fin,
 )
 
+PAIR_PERIODS = (1.0, 2.0)  # s: the paper's t0, for the vehicle's own fin-pair rig
 ANGLES_DEG = np.arange(0.0, 90.0 + 0.25, 0.5)  # the steady sweeps' angles of attack
 SLOW_SPEED = 0.1  # m/s: the second stream speed of the speed-independence check
 # broadside plates: DNV Table B-2's finite b/h, the env's fin, and a long plate for the
@@ -93,6 +96,7 @@ class TankRun:
     plates: list[SteadyFinSweep] = field(default_factory=list)  # broadside, by b/h
     reynolds: list[SteadyFinSweep] = field(default_factory=list)  # broadside, by Re
     added_mass: dict[str, list[AddedMassPoint]] = field(default_factory=dict)
+    pair: list[FinPairStrokes] = field(default_factory=list)  # the paper's drive, t0 = 1, 2 s
 
     def numbers(self) -> np.ndarray:
         """Every number the rigs produced, in a fixed order (to compare backends)."""
@@ -102,6 +106,7 @@ class TankRun:
                                  s.munk_residual]) for s in sweeps]
         parts.append(np.array([p.added_mass for points in self.added_mass.values()
                                for p in points]))
+        parts += [stroke.numbers() for stroke in self.pair]
         return np.concatenate(parts)
 
 
@@ -143,6 +148,11 @@ def _tasks(backend: str, run: TankRun) -> list[tuple[str, Callable[[], None]]]:
             run.added_mass[arrangement] = sorted(points, key=lambda p: p.aspect_ratio)
 
         tasks.append((f"added mass, {arrangement}", added))
+
+    def pair() -> None:
+        run.pair = [fin_pair_strokes(period, backend=backend) for period in PAIR_PERIODS]
+
+    tasks.append(("vehicle fin pair", pair))
     return tasks
 
 
@@ -463,6 +473,10 @@ def markdown(runs: Sequence[TankRun], command: str, figures: str = "validation")
         "",
         *_table(by_case["added mass C_A"]),
         "",
+        "## The vehicle's own fin pair on the paper's drive",
+        "",
+        *_pair_lines(run),
+        "",
         "## What this says about the fin model",
         "",
         *_findings(run, rows, broadside),
@@ -480,6 +494,40 @@ def markdown(runs: Sequence[TankRun], command: str, figures: str = "validation")
               "row outside it is an expected failure there (`xfail`, strict), with its "
               "measured error, not a loosened tolerance.", ""]
     return "\n".join(lines)
+
+
+def _pair_lines(run: TankRun) -> list[str]:
+    """The fin-pair rig's table and its order-of-magnitude check against ducks."""
+    work, work_sd = ref.RIBAK_WORK_PER_CYCLE
+    power, power_sd = ref.RIBAK_POWER
+    lines = [
+        "The hull held in still water (a bollard), the paper's drive φ = 60° sin(2πt/t0) "
+        "through the servo, six steady cycles after the first (every 1.25-ms substep, both "
+        "feet; power stroke: the shaft swinging aft; open: within 10° of the bar, folded: "
+        "within 5° of the buffer; delays: medians from the stroke's reversal):",
+        "",
+        "| t0 (s) | mean thrust (N) | impulse per power stroke, one foot (N·s) | work per "
+        "cycle, both shafts (J) | mean shaft power (W) | open share of power strokes | "
+        "folded share of recoveries | opens after (ms) | folds after (ms) |",
+        "|---|---|---|---|---|---|---|---|---|"]
+    for s in run.pair:
+        lines.append(f"| {s.period:g} | {s.mean_thrust:.3f} | {s.impulse_per_stroke:.3f} | "
+                     f"{s.work_per_cycle:.3f} | {s.mean_power:.3f} | {100 * s.open_share:.1f} % "
+                     f"| {100 * s.folded_share:.1f} % | {1e3 * s.open_delay:.0f} | "
+                     f"{1e3 * s.fold_delay:.0f} |")
+    fast = min(run.pair, key=lambda s: s.period)
+    lines += [
+        "",
+        f"Against ducks, as an order of magnitude only ({ref.RIBAK.citation}; "
+        f"{ref.RIBAK.regime}): {work:g} ± {work_sd:g} J per cycle for both feet at "
+        f"{power:g} ± {power_sd:g} W. The fin pairs at t0 = {fast.period:g} s do "
+        f"{fast.work_per_cycle:.2f} J per cycle ({fast.work_per_cycle / work:.1f} times the "
+        f"ducks') at {fast.mean_power:.2f} W ({fast.mean_power / power:.2f} times): the same "
+        f"order of work per stroke, at {1.0 / fast.period / (power / work):.2f} of the "
+        f"stroke rate the ducks' figures imply ({power / work:.1f} Hz). The shares differ "
+        f"from the free-swimming vehicle's ([physics.md](physics.md)): held, the water "
+        f"meets the fins at the shafts' own speed only."]
+    return lines
 
 
 def _centre_of_pressure_text(run: TankRun) -> str:

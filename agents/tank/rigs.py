@@ -19,6 +19,9 @@ force law is the one :func:`duck_env.physics.hydro.hydrodynamic_loads` and
   from rest, and the carriage's acceleration gives the rig's inertia. Its difference from
   the same rig with the fins' added-mass coefficient switched off is the fins' added mass,
   for a plate translating normal to itself.
+* :func:`fin_pair_strokes`: the vehicle's own fin pairs on the paper's drive, the hull
+  held (a bollard), recorded at every substep: thrust, impulse and work per stroke, and
+  when the pairs open and fold.
 """
 
 from __future__ import annotations
@@ -289,3 +292,108 @@ def plate_added_mass(arrangement: str, aspect_ratio: float | None = None, *,
                           short_side=short, long_side=long_, added_mass=added,
                           coefficient=coefficient, sting_leak=max(leak, leak_off),
                           backend=sim.backend)
+
+
+FIN_PAIR_OPEN_MARGIN = math.radians(10.0)  # a pair is "open" within this of its bar
+FIN_PAIR_FOLD_MARGIN = math.radians(5.0)  # ... "folded" within this of its buffer
+
+
+@dataclass(frozen=True)
+class FinPairStrokes:
+    """The vehicle's own fin pairs on the paper's drive φ = A sin(2πt/t0), hull held in
+    still water (a bollard): per-stroke figures over the steady cycles (the first cycle,
+    from rest, left out), both feet. Power stroke: the shaft swinging aft (φ̇ > 0)."""
+
+    period: float  # s, t0
+    cycles: int  # steady cycles averaged
+    mean_thrust: float  # N, time mean of both pairs' hydrodynamic force along hull x
+    impulse_per_stroke: float  # N·s, one foot's force along hull x over a power stroke
+    work_per_cycle: float  # J, both shafts' positive mechanical work per cycle
+    mean_power: float  # W, both shafts' mean mechanical power
+    open_share: float  # share of power-stroke time a pair is open (within 10° of its bar)
+    folded_share: float  # share of recovery time a pair is folded (within 5° of its buffer)
+    open_delay: float  # s, median time from a power stroke's start to its pair opening
+    fold_delay: float  # s, median time from a recovery's start to its pair folding
+
+    def numbers(self) -> np.ndarray:
+        return np.array([self.mean_thrust, self.impulse_per_stroke,
+                         self.work_per_cycle, self.mean_power, self.open_share,
+                         self.folded_share, self.open_delay, self.fold_delay])
+
+
+def _first_true_delays(mask: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+                       time: np.ndarray) -> list[float]:
+    """Per stroke [start, end): the time from its start to the first substep where
+    ``mask`` holds (strokes where it never does are left out)."""
+    delays = []
+    for start, end in zip(starts, ends, strict=True):
+        hits = np.flatnonzero(mask[start:end])
+        if hits.size:
+            delays.append(float(time[start + hits[0]] - time[start]))
+    return delays
+
+
+def fin_pair_strokes(period: float, *, cycles: int = 6, amplitude_deg: float = 60.0,
+                     backend: str | None = None) -> FinPairStrokes:
+    """Run the paper's drive at ``period`` (s) through the servo on the held hull for
+    ``cycles + 1`` cycles (``backend``: ``"c"``, ``"numpy"``, or the default) and reduce
+    every 1.25-ms substep of the steady cycles to :class:`FinPairStrokes`. (No peak force:
+    the fins' added-mass reaction spikes for a substep where a fin meets its stop, the
+    impact spikes of docs/paper.md.)"""
+    import duck_env
+    from agents.policies.sinusoidal import SinusoidalPolicy
+    from duck_env.simulation.recording import SubstepRecorder
+
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period must be > 0 s, got {period!r}")
+    if cycles < 1:
+        raise ValueError(f"cycles must be >= 1, got {cycles}")
+    config = replace(DuckConfig(), hull_fixed=True)
+    env = duck_env.make(duck_env.ENV_ID, config=config, episode_seconds=(cycles + 1) * period,
+                        reset_noise_scale=0.0, backend=backend)
+    policy = SinusoidalPolicy(env.unwrapped, amplitude_deg=amplitude_deg, period_s=period)
+    recorder = SubstepRecorder()
+    env.unwrapped.substep_callbacks.append(recorder)
+    obs, _ = env.reset(seed=0)
+    state, done = None, False
+    while not done:
+        action, state = policy.predict(obs, state)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    env.close()
+    if info["diverged"]:
+        raise RuntimeError(f"the fin-pair rig at t0 = {period} s diverged")
+    trace = recorder.trace()
+    h, time = trace.timestep, trace.time
+    steady = time > period + 1e-9
+    force = trace.fin_force[steady]
+    fins, speed, t = trace.fin_angle[steady], trace.shaft_velocity[steady], time[steady]
+    stops = config.stops
+    opened = fins >= stops.open_angle - FIN_PAIR_OPEN_MARGIN
+    folded = fins <= stops.buffer_angle + FIN_PAIR_FOLD_MARGIN
+    power_stroke = speed > 0.0
+    impulses, open_delays, fold_delays = [], [], []
+    for foot in range(2):
+        aft = power_stroke[:, foot].astype(int)
+        edges = np.flatnonzero(np.diff(aft)) + 1  # where the stroke direction changes
+        bounds = np.concatenate([[0], edges, [len(aft)]])
+        starts, ends = bounds[:-1], bounds[1:]
+        whole = (starts > 0) & (ends < len(aft))  # strokes cut by the window are dropped
+        power = whole & (aft[starts] == 1)
+        recovery = whole & (aft[starts] == 0)
+        impulses += [float(force[s:e, foot].sum() * h)
+                     for s, e in zip(starts[power], ends[power], strict=True)]
+        open_delays += _first_true_delays(opened[:, foot], starts[power], ends[power], t)
+        fold_delays += _first_true_delays(folded[:, foot], starts[recovery], ends[recovery], t)
+    total = force.sum(axis=1)
+    positive = np.maximum(trace.power[steady], 0.0).sum()
+    return FinPairStrokes(
+        period=float(period), cycles=int(cycles),
+        mean_thrust=float(total.mean()),
+        impulse_per_stroke=float(np.mean(impulses)),
+        work_per_cycle=float(positive * h / cycles),
+        mean_power=float(trace.power[steady].sum(axis=1).mean()),
+        open_share=float(opened[power_stroke].mean()),
+        folded_share=float(folded[~power_stroke].mean()),
+        open_delay=float(np.median(open_delays)) if open_delays else math.nan,
+        fold_delay=float(np.median(fold_delays)) if fold_delays else math.nan)
