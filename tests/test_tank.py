@@ -26,6 +26,7 @@ from agents.tank.rigs import (
     fin_pair_strokes,
     plate_added_mass,
     steady_fin,
+    step_response,
 )
 from duck_env import DuckConfig
 
@@ -180,12 +181,12 @@ def test_duck_tank_writes_its_page(tmp_path, capsys):
     page = (tmp_path / "validation.md").read_text()
     assert f"`duck-tank --out {tmp_path} --quiet`" in page.splitlines()[2]
     assert "between c and the others" in page  # both backends ran and were compared
-    for figure in ("steady_fin", "normal_plate", "added_mass"):
+    for figure in ("steady_fin", "normal_plate", "added_mass", "step_response"):
         assert f"(validation/{figure}.png)" in page
         assert (tmp_path / "validation" / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
     for heading in ("### Normal force", "### Chordwise force", "### Stall",
                     "## Normal plate", "## Plate accelerated from rest",
-                    "## The vehicle's own fin pair", "## All cases"):
+                    "## A step in α", "## The vehicle's own fin pair", "## All cases"):
         assert heading in page
     assert not re.search(r"\bnan\b", page, flags=re.IGNORECASE)
     assert "does not depend on aspect ratio" in page  # today's constant C_D and C_A
@@ -210,3 +211,19 @@ def test_the_vehicles_fin_pair_gives_net_thrust_growing_as_the_stroke_speed_squa
     np.testing.assert_allclose(c.numbers(), numpy.numbers(), rtol=1e-9, atol=1e-12)
     with pytest.raises(ValueError, match="period must be > 0 s"):
         fin_pair_strokes(0.0)
+
+
+def test_the_force_law_has_no_memory_after_a_step_in_alpha():
+    """Quasi-steady: after the stream turns from α = 0 to α, the held fin's C_N is the
+    steady rig's C_N(α) from the first substep to the last (s = 20), on both backends.
+    (Wagner's attached-flow circulation would start at half of it.) The Wagner function
+    the page draws is Jones's approximation, which reproduces the published values."""
+    angles = [5.0, 20.0, 90.0]
+    steady = steady_fin(angles).normal
+    for backend in ("c", "numpy"):
+        step = step_response(angles, backend=backend)
+        assert step.reduced_time[-1] >= 20.0 and np.all(step.before == 0.0)
+        np.testing.assert_allclose(step.normal, np.repeat(steady[:, None],
+                                                          step.normal.shape[1], 1), rtol=1e-6)
+    for s_value, phi in ref.WAGNER_TABLE.items():
+        assert float(ref.wagner(s_value)) == pytest.approx(phi, abs=1e-3)

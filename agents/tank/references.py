@@ -117,3 +117,18 @@ RIBAK = Source(
 # both feet: work per paddling cycle (J) and mean power (W), mean ± s.d.
 RIBAK_WORK_PER_CYCLE = (1.1, 0.2)
 RIBAK_POWER = (3.7, 0.5)
+
+WAGNER = Source(
+    "Wagner (R. T. Jones)",
+    "H. Wagner, *Z. angew. Math. Mech.* 5:17 (1925), in R. T. Jones's approximation, "
+    "NACA Report 681 (1940)",
+    "the circulatory lift's growth after a step in α, thin aerofoil in attached, inviscid "
+    "2-D flow; separated plates build their force within 1-3 chords instead")
+# Jones's approximation's published values of Φ(s) at s = 2Ut/c (chords of travel × 2)
+WAGNER_TABLE = {0.0: 0.500, 1.0: 0.594, 2.0: 0.666, 5.0: 0.794, 10.0: 0.879, 20.0: 0.933}
+
+
+def wagner(s: np.ndarray | float) -> np.ndarray:
+    """Φ(s) = 1 − 0.165 e^(−0.0455 s) − 0.335 e^(−0.3 s) (Jones), s = 2Ut/c ≥ 0."""
+    s = np.asarray(s, dtype=float)
+    return 1.0 - 0.165 * np.exp(-0.0455 * s) - 0.335 * np.exp(-0.3 * s)

@@ -27,13 +27,16 @@ from agents.tank.rigs import (
     AddedMassPoint,
     FinPairStrokes,
     SteadyFinSweep,
+    StepResponse,
     env_aspect_ratio,
     env_fin,
     fin_pair_strokes,
     plate_added_mass,
     steady_fin,
+    step_response,
 )
 
+STEP_ANGLES_DEG = (5.0, 20.0, 90.0)  # the step rig's α: attached, past stall, broadside
 PAIR_PERIODS = (1.0, 2.0)  # s: the paper's t0, for the vehicle's own fin-pair rig
 ANGLES_DEG = np.arange(0.0, 90.0 + 0.25, 0.5)  # the steady sweeps' angles of attack
 SLOW_SPEED = 0.1  # m/s: the second stream speed of the speed-independence check
@@ -97,6 +100,7 @@ class TankRun:
     reynolds: list[SteadyFinSweep] = field(default_factory=list)  # broadside, by Re
     added_mass: dict[str, list[AddedMassPoint]] = field(default_factory=dict)
     pair: list[FinPairStrokes] = field(default_factory=list)  # the paper's drive, t0 = 1, 2 s
+    step: StepResponse | None = None  # a step in α, at STEP_ANGLES_DEG
 
     def numbers(self) -> np.ndarray:
         """Every number the rigs produced, in a fixed order (to compare backends)."""
@@ -107,6 +111,8 @@ class TankRun:
         parts.append(np.array([p.added_mass for points in self.added_mass.values()
                                for p in points]))
         parts += [stroke.numbers() for stroke in self.pair]
+        if self.step is not None:
+            parts.append(self.step.normal.ravel())
         return np.concatenate(parts)
 
 
@@ -153,6 +159,11 @@ def _tasks(backend: str, run: TankRun) -> list[tuple[str, Callable[[], None]]]:
         run.pair = [fin_pair_strokes(period, backend=backend) for period in PAIR_PERIODS]
 
     tasks.append(("vehicle fin pair", pair))
+
+    def step() -> None:
+        run.step = step_response(STEP_ANGLES_DEG, backend=backend)
+
+    tasks.append(("step in alpha", step))
     return tasks
 
 
@@ -473,6 +484,12 @@ def markdown(runs: Sequence[TankRun], command: str, figures: str = "validation")
         "",
         *_table(by_case["added mass C_A"]),
         "",
+        "## A step in α: the force history",
+        "",
+        f"![step in alpha]({figures}/step_response.png)",
+        "",
+        *_step_lines(run),
+        "",
         "## The vehicle's own fin pair on the paper's drive",
         "",
         *_pair_lines(run),
@@ -494,6 +511,82 @@ def markdown(runs: Sequence[TankRun], command: str, figures: str = "validation")
               "row outside it is an expected failure there (`xfail`, strict), with its "
               "measured error, not a loosened tolerance.", ""]
     return "\n".join(lines)
+
+
+def mid_span_radius() -> float:
+    """The env fin's mid-span distance from the shaft axis (m)."""
+    mech = duck_env.DuckConfig().mechanism
+    return mech.fin_root + mech.fin_span / 2.0
+
+
+def stroke_semichords(amplitude_deg: float = 60.0) -> float:
+    """Reduced time s = 2·travel/c of one stroke of the paper's drive at the env fin's
+    mid-span (travel: the arc of 2 × amplitude at that radius)."""
+    chord = duck_env.DuckConfig().mechanism.fin_chord
+    return 2.0 * (2.0 * math.radians(amplitude_deg) * mid_span_radius()) / chord
+
+
+def _step_lines(run: TankRun) -> list[str]:
+    """The step rig's table against Wagner's function, and what it means on a stroke."""
+    step = run.step
+    angles = [f"{math.degrees(a):g}°" for a in step.alpha]
+    lines = [
+        f"The env fin locked open on the held hull (shafts and hinges held), the stream "
+        f"({step.speed:g} m/s) along its chord, then turned to α at t = 0; C_N at every "
+        f"1.25-ms substep against the reduced time s = 2Ut/c, over its value at "
+        f"s = {step.reduced_time[-1]:.0f}. Wagner's function ({ref.WAGNER.citation}; "
+        f"{ref.WAGNER.regime}) is the circulatory force's growth:",
+        "",
+        "| s | Wagner Φ(s) | " + " | ".join(f"model at {a}" for a in angles) + " |",
+        "|---|---|" + "---|" * len(angles)]
+    for s_value, phi in ref.WAGNER_TABLE.items():
+        index = int(np.argmin(np.abs(step.reduced_time - max(s_value, step.reduced_time[0]))))
+        cells = " | ".join(f"{g:.3f}" for g in step.growth[:, index])
+        lines.append(f"| {s_value:g} | {phi:.3f} | {cells} |")
+    spread = float(np.max(np.abs(step.growth - 1.0)))
+    stroke = stroke_semichords()
+    lines += [
+        "",
+        f"(The model's s = 0 row is its first substep, s = {step.reduced_time[0]:.2f}.) "
+        f"The force law has no memory: from the first substep on, C_N is its steady value "
+        f"to {spread:.0e} at every angle (the model is quasi-steady). In attached flow "
+        f"Wagner's circulation is half of it at the step and {ref.WAGNER_TABLE[1.0]:.3f} "
+        f"after one semichord, so there the model gives {1 / ref.WAGNER_TABLE[1.0]:.2f} "
+        f"times the lift; separated plates (past stall, broadside) build their force "
+        f"within 1-3 chords (2-6 semichords). On the paper's drive a fin's mid-span "
+        f"travels about {stroke:.1f} semichords per stroke (2 × 60° at "
+        f"{1e3 * mid_span_radius():.0f} mm from the shaft), so a lag of that size would "
+        f"cover the first {2 / stroke:.0%} to {6 / stroke:.0%} of every stroke (Wagner's "
+        f"attached flow: until its end), where the model already has the steady force. No "
+        f"unsteady term is modelled."]
+    return lines
+
+
+def plot_step_response(run: TankRun, path: Path) -> Path:
+    """C_N(s)/C_N(end) of the model after a step in α, with Wagner's function."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    step = run.step
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    s = np.concatenate([[0.0], step.reduced_time])
+    ax.plot(s, ref.wagner(s), "k-", label="Wagner Φ(s) (Jones), attached flow")
+    ax.plot(list(ref.WAGNER_TABLE), list(ref.WAGNER_TABLE.values()), "ko")
+    # the model's lines lie on each other at 1: drawn wide to narrow, so each shows
+    for k, (alpha, growth) in enumerate(zip(step.alpha, step.growth, strict=True)):
+        ax.plot(step.reduced_time, growth, lw=6.0 - 2.0 * k, alpha=0.8,
+                label=f"model, α = {math.degrees(alpha):g}°")
+    ax.axvline(stroke_semichords(), color="grey", ls=":", label="one stroke of the paper's drive")
+    ax.set_xlabel("reduced time s = 2Ut/c")
+    ax.set_ylabel("C_N(s) / C_N(end)")
+    ax.set_ylim(0.0, 1.1)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def _pair_lines(run: TankRun) -> list[str]:
@@ -780,6 +873,7 @@ def write_report(runs: Sequence[TankRun], out: str | os.PathLike, command: str) 
     plot_steady_fin(run, figures / "steady_fin.png")
     plot_normal_plate(run, figures / "normal_plate.png")
     plot_added_mass(run, figures / "added_mass.png")
+    plot_step_response(run, figures / "step_response.png")
     page = out / "validation.md"
     page.write_text(markdown(runs, command, figures.name))
     return page

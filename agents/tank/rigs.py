@@ -397,3 +397,74 @@ def fin_pair_strokes(period: float, *, cycles: int = 6, amplitude_deg: float = 6
         folded_share=float(folded[~power_stroke].mean()),
         open_delay=float(np.median(open_delays)) if open_delays else math.nan,
         fold_delay=float(np.median(fold_delays)) if fold_delays else math.nan)
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """One fin held open in a stream whose direction steps at t = 0 from along the chord
+    (α = 0) to each of ``alpha``: C_N at every substep after the step, against the
+    reduced time s = 2Ut/c (semichords travelled), over its value at the end."""
+
+    alpha: np.ndarray  # rad, the angles stepped to
+    reduced_time: np.ndarray  # (n,) s = 2Ut/c at the end of each substep after the step
+    normal: np.ndarray  # (len(alpha), n) C_N after the step
+    before: np.ndarray  # (len(alpha),) C_N in the substep before the step (α = 0)
+    speed: float  # m/s
+    chord: float  # m
+    backend: str
+
+    @property
+    def growth(self) -> np.ndarray:
+        """C_N(s) / C_N at the last substep: 1 from the first substep for a force law
+        with no memory; Wagner's Φ(s) for attached-flow circulation."""
+        return self.normal / self.normal[:, -1:]
+
+
+def step_response(alphas_deg: Sequence[float], *, semichords: float = 20.0,
+                  speed: float = STREAM_SPEED, backend: str | None = None) -> StepResponse:
+    """The env fin (left pair's fin A, locked open, hull clamped, shafts and hinges held
+    by the sting's armature so the fin cannot give way) in a stream of ``speed`` (m/s) along its
+    chord for one substep, then turned to each α of ``alphas_deg`` (degrees) and held
+    there for ``semichords`` of reduced time s = 2Ut/c; the fin's water wrench read at
+    every substep."""
+    if not (math.isfinite(semichords) and semichords > 0):
+        raise ValueError(f"semichords must be > 0, got {semichords!r}")
+    alpha = np.radians(np.asarray(alphas_deg, dtype=float).reshape(-1))
+    chord, span = plate_geometry(None, "single")
+    config = rig_config(chord, span, fin_mode="locked_open")
+    pressure_area = 0.5 * config.rho * speed**2 * chord * span
+    steps = max(1, math.ceil(semichords * chord / (2.0 * speed * config.timestep)))
+
+    def sting(spec: mujoco.MjSpec) -> None:
+        for side in ("left", "right"):
+            for part in ("shaft", "fin_a", "fin_b"):
+                spec.joint(f"{part}_{side}").armature = HOLD_ARMATURE
+
+    before, history, used = [], [], None
+    for angle in alpha:
+        sim = DuckSim(config, spec_hook=sting, backend=backend)
+        used = sim.backend
+        body = int(sim.index.fin_a_bodies[0])
+        row = _fin_row(sim.tables, body)
+        rotation = sim.data.xmat[body].reshape(3, 3).copy()
+
+        def turn(a: float, sim=sim, rotation=rotation) -> None:
+            water = speed * np.array([math.cos(a), math.sin(a), 0.0])
+            sim.stepper.parameters[:, CURRENT] = water @ rotation.T
+
+        def normal_now(sim=sim, row=row) -> float:
+            out = sim.stepper.outputs
+            return float(out.drag[0, row, 4] + out.added_mass_bias[0, row, 4]) / pressure_area
+
+        turn(0.0)
+        sim.step()
+        before.append(normal_now())
+        turn(float(angle))
+        series = []
+        for _ in range(steps):
+            sim.step()
+            series.append(normal_now())
+        history.append(series)
+    reduced = 2.0 * speed * config.timestep * np.arange(1, steps + 1) / chord
+    return StepResponse(alpha=alpha, reduced_time=reduced, normal=np.array(history),
+                        before=np.array(before), speed=speed, chord=chord, backend=used)
