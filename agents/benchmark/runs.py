@@ -37,6 +37,15 @@ from duck_env.simulation.cpus import available_cpus
 # 1.5 × the paper's faster drive (t0 = 1 s: 5.75 m in 30 s, README), the gait criterion
 PAPER_DRIVE_DISTANCE = 5.75  # m
 THRESHOLD = 1.5 * PAPER_DRIVE_DISTANCE  # 8.625 m
+# v0's own drive at t0 = 1 s swims 1.245 m (docs/v0.md, duck-evaluate --env-id ...-v0)
+V0_PAPER_DRIVE_DISTANCE = 1.245  # m
+
+
+def threshold_of(env_id: str) -> float:
+    """The gait criterion on ``env_id`` (m in 30 s): 1.5 × the paper's drive at t0 = 1 s
+    on that env's vehicle (v0's is not v1's)."""
+    return 1.5 * (V0_PAPER_DRIVE_DISTANCE if env_id == duck_env.ENV_ID_V0
+                  else PAPER_DRIVE_DISTANCE)
 
 
 @dataclass(frozen=True)
@@ -224,7 +233,7 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
             "algo": setting.algo, "preset": config.get("preset"), "env_id": env_id,
             "seed": seed, "setting_assignments": list(setting.assignments),
             "assignments": list(assignments or []),
-            "metric": "30-s distance", "metric_unit": "m", "threshold": THRESHOLD,
+            "metric": "30-s distance", "metric_unit": "m", "threshold": threshold_of(env_id),
             "raw_csv": str(raw), "env_steps": summary["num_timesteps"],
             "train_wall_s": summary["wall_s_this_session"],
             "run_wall_s": round(process_wall, 1),
