@@ -26,12 +26,13 @@ __version__ = "0.1.0"
 ENV_ID = "duck_env/DuckSwim-v1"  # the current version
 ENV_ID_V0 = "duck_env/DuckSwim-v0"
 
-# DuckSwim-v1's reward_threshold: the return of a 30-s episode at 1.5x the paper's drive
-# (8.625 m), read off the multi-seed benchmark's evaluations, where the return is
-# 49.9 per metre less 1.2 (docs/benchmark/summary.json: return_at_threshold, 429.1);
-# (DuckSwimOnboard-v1 shares it, below); the other envs have no benchmark yet, so no
-# threshold
-REWARD_THRESHOLDS = {ENV_ID: 429.0}
+# The forward envs' reward_threshold: the return of a 30-s episode at 1.5x the paper's
+# drive on that env's vehicle, read off its multi-seed benchmark's evaluations, where the
+# return is 49.9 per metre less about 1: DuckSwim-v1 at 8.625 m (docs/benchmark/
+# summary.json: return_at_threshold, 429.1), DuckSwim-v0 at 1.868 m (docs/benchmark_v0/,
+# 92.5); DuckSwimOnboard-v1 shares v1's (below). The heading and waypoint tasks have none:
+# their success tests are not a return level (docs/envs/)
+REWARD_THRESHOLDS = {ENV_ID: 429.0, ENV_ID_V0: 92.5}
 
 for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
                            (ENV_ID, "DuckSwimV1Env", "DuckSwimV1VectorEnv")):

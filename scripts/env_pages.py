@@ -33,6 +33,9 @@ PAGES = DOCS / "envs"
 THRESHOLD_NOTE = {
     duck_env.ENV_ID: "the return of a 30-s episode at 1.5 × the paper's drive (8.625 m), "
                      "read off the multi-seed benchmark ([training.md](../training.md))",
+    duck_env.ENV_ID_V0: "the return of a 30-s episode at 1.5 × the paper's drive on the v0 "
+                        "vehicle (1.868 m), read off its multi-seed benchmark "
+                        "([benchmark_v0/](../benchmark_v0/summary.md))",
     duck_env.ONBOARD_ENV_ID: "DuckSwim-v1's: the same reward, read off the true state "
                              "whatever the observation (the return at 1.5 × the paper's "
                              "drive, [training.md](../training.md))",
@@ -40,26 +43,45 @@ THRESHOLD_NOTE = {
 
 
 # why a task env has no threshold: its success test is not a return level, read off the
-# committed multi-seed runs of scripts/task_gaits.py (their 20-episode comparisons)
-TASK_GAIT_RUNS = {duck_env.HEADING_ENV_ID: DOCS / "task_gaits" / "heading" / "runs.json"}
+# committed multi-seed runs of scripts/task_gaits.py (their 20-episode comparisons); the
+# onboard variants have the same reward (read off the true state), so the same reason
+TASK_GAIT_RUNS = {
+    duck_env.HEADING_ENV_ID: [DOCS / "task_gaits" / "heading" / "runs.json"],
+    duck_env.WAYPOINT_ENV_ID: sorted((DOCS / "task_gaits" / "waypoint").glob("seed*.json")),
+}
+SAME_REWARD_AS = {duck_env.ONBOARD_HEADING_ENV_ID: duck_env.HEADING_ENV_ID,
+                  duck_env.ONBOARD_WAYPOINT_ENV_ID: duck_env.WAYPOINT_ENV_ID}
 
 
 def no_threshold_note(env_id: str) -> str | None:
     """Why ``env_id`` has no ``reward_threshold``, from its task-gait runs, or None."""
-    path = TASK_GAIT_RUNS.get(env_id)
-    if path is None or not path.exists():
+    if env_id in SAME_REWARD_AS:
+        reason = no_threshold_note(SAME_REWARD_AS[env_id])
+        return reason and (f"none: the same reward as {SAME_REWARD_AS[env_id].split('/')[-1]}"
+                           f" (read off the true state whatever the observation), whose "
+                           f"return does not track its success test either")
+    paths = [path for path in TASK_GAIT_RUNS.get(env_id, []) if path.exists()]
+    if not paths:
         return None
-    runs = json.loads(path.read_text())["runs"]
+    runs = [run for path in paths for run in json.loads(path.read_text())["runs"]]
     gaits = [run["gait"]["episode_return_mean"] for run in runs]
     held = [run["successes"] for run in runs]
     baseline = runs[0]["baseline"]
     episodes = int(baseline["episodes"])
+    # the policy that succeeds less often at the higher return, against the one it passes
+    scored = [("the steering baseline", baseline["episode_return_mean"],
+               round(baseline["success_rate"] * episodes))] + [
+        (f"seed {run['seed']}", run["gait"]["episode_return_mean"], run["successes"])
+        for run in runs]
+    pairs = [(a, b) for a in scored for b in scored if a[2] < b[2] and a[1] > b[1]]
+    (low, high) = max(pairs, key=lambda pair: pair[0][1] - pair[1][1])
     return (f"none: the task is judged by its success test, which the return does not "
             f"track: over {episodes} seeded episodes the steering baseline succeeds in "
             f"{round(baseline['success_rate'] * episodes)}/{episodes} at a mean return of "
             f"{baseline['episode_return_mean']:.0f}, the {len(runs)} PPO gaits of "
             f"`scripts/task_gaits.py` in {min(held)}-{max(held)}/{episodes} at "
-            f"{min(gaits):.0f} to {max(gaits):.0f} "
+            f"{min(gaits):.0f} to {max(gaits):.0f}; {low[0]} succeeds in {low[2]}/{episodes} "
+            f"at {low[1]:.1f}, {high[0]} in {high[2]}/{episodes} at {high[1]:.1f} "
             f"([training.md](../training.md#task-gaits-on-every-seed))")
 
 

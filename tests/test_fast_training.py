@@ -226,21 +226,26 @@ def test_the_forward_reward_telescopes_to_the_distance_swum():
     assert total == pytest.approx(distance / 0.02, rel=1e-9)
 
 
-def test_registered_reward_threshold_is_the_committed_benchmarks():
-    """DuckSwim-v1's reward_threshold is the return at 1.5× the paper's drive read off the
-    committed benchmark (docs/benchmark), and that return is the forward reward of 8.625 m
-    (50 per metre) less a control cost of at most 1e-3 × Σu² ≤ 1e-3 × 2 × 1500 = 3."""
+@pytest.mark.parametrize(("env_id", "folder", "group", "distance"), [
+    ("duck_env/DuckSwim-v1", "benchmark", "PPO fast on DuckSwim-v1", 1.5 * 5.75),
+    ("duck_env/DuckSwim-v0", "benchmark_v0", "PPO fast on DuckSwim-v0", 1.5 * 1.245),
+])
+def test_registered_reward_threshold_is_the_committed_benchmarks(env_id, folder, group,
+                                                                 distance):
+    """A forward env's reward_threshold is the return at 1.5× the paper's drive on its
+    vehicle read off its committed benchmark (docs/benchmark, docs/benchmark_v0), and that
+    return is the forward reward of that distance (50 per metre) less a control cost of at
+    most 1e-3 × Σu² ≤ 1e-3 × 2 × 1500 = 3."""
     from pathlib import Path
 
     import gymnasium as gym
 
-    import duck_env
-
-    summary = json.loads((Path(__file__).resolve().parents[1] / "docs" / "benchmark" /
+    summary = json.loads((Path(__file__).resolve().parents[1] / "docs" / folder /
                           "summary.json").read_text())
-    fit = summary["PPO fast on DuckSwim-v1"]["return_at_threshold"]
-    assert gym.spec(duck_env.ENV_ID).reward_threshold == pytest.approx(fit["value"], abs=0.5)
-    assert 50 * 8.625 - 3.0 <= fit["value"] <= 50 * 8.625
+    assert summary[group]["threshold"] == pytest.approx(distance, abs=1e-3)
+    fit = summary[group]["return_at_threshold"]
+    assert gym.spec(env_id).reward_threshold == pytest.approx(fit["value"], abs=0.5)
+    assert 50 * distance - 3.0 <= fit["value"] <= 50 * distance
     assert fit["slope"] == pytest.approx(50.0, rel=0.01) and fit["max_residual"] < 2.0
 
 

@@ -255,8 +255,9 @@ def _fmt_or_dash(value: float | None, digits: int = 0) -> str:
 
 def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
     """The benchmark's table: one row per setting × env, and the machine it ran on."""
+    envs = sorted({run["env_id"].split("/")[-1] for run in index["runs"]})
     lines = [
-        "# Multi-seed training benchmark (`duck-benchmark`)", "",
+        f"# Multi-seed training benchmark (`duck-benchmark`): {', '.join(envs)}", "",
         "| setting | env | seeds | final 30-s distance (m): IQM [95 % CI] | median (range) "
         "| reached the threshold | env steps to it: median (range) | wall s to it: median "
         "(range) | env steps/s: median (range) |",
@@ -296,10 +297,14 @@ def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
                 f"{final['distance_min']:.2f} | {final['depth_change']:+.2f} | "
                 f"{final['lateral_drift']:+.2f} |")
     machine, versions = index.get("machine", {}), index.get("versions", {})
+    thresholds = ", ".join(f"{env_id.split('/')[-1]} {threshold:.3f} m" for env_id, threshold
+                           in sorted({run["env_id"]: run["threshold"]
+                                      for run in index["runs"]}.items()))
     lines += ["", f"Machine: {machine.get('cpu')}, {machine.get('available_cpus')} CPUs, "
               f"torch threads per run {machine.get('torch_threads')}; "
               + ", ".join(f"{k} {v}" for k, v in versions.items()),
-              f"Threshold: {index.get('threshold')} m (1.5 × the paper's drive at t0 = 1 s). "
+              f"Threshold: 1.5 × the paper's drive at t0 = 1 s on each env's vehicle "
+              f"({thresholds}). "
               "Wall seconds count from the start of learning (after imports and set-up), "
               "evaluations included."]
     return "\n".join(lines) + "\n"

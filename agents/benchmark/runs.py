@@ -209,7 +209,8 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
     index = (json.loads(index_path.read_text()) if index_path.exists()
              else {"created": time.strftime("%Y-%m-%dT%H:%M:%S"), "runs": []})
     threads = resolve_config("ppo")["torch_threads"]
-    index.update({"versions": versions(), "machine": machine(threads), "threshold": THRESHOLD})
+    index.update({"versions": versions(), "machine": machine(threads)})
+    index.pop("threshold", None)  # each run carries its env's own (threshold_of)
     done = {run["name"] for run in index["runs"]}
     cases = [(s, e, k) for s in settings for e in env_ids for k in seeds]
     for setting_name, env_id, seed in tqdm(cases, desc="benchmark runs", unit="run"):
