@@ -18,6 +18,26 @@ from agents.training.config import resolve_config  # noqa: E402
 from agents.training.native_vec_env import DuckSwimSB3VecEnv  # noqa: E402
 
 
+def test_the_energy_preset_is_the_documented_energy_command():
+    """``--preset energy`` resolves to exactly the settings of the energy command in
+    docs/training.md (the fast preset with gamma 0.995, the env's energy weight 0.05 and
+    its curriculum, 2.4 M steps); the env's weight stays the user's to change, and the
+    curriculum then ends at the user's value."""
+    by_flags = resolve_config(
+        "ppo", overrides={"total_timesteps": 2_400_000,
+                          "env_kwargs": {"energy_cost_weight": 0.05}},
+        assignments=["hyperparams.gamma=0.995", "curriculum.energy_cost_weight.start=0",
+                     "curriculum.energy_cost_weight.steps=[200000, 1200000]"])
+    by_preset = resolve_config("ppo", preset="energy")
+    assert by_preset.pop("preset") == "energy" and by_flags.pop("preset") == "fast"
+    assert by_preset == by_flags
+    heavier = resolve_config("ppo", preset="energy",
+                             overrides={"env_kwargs": {"energy_cost_weight": 0.08}})
+    assert heavier["env_kwargs"]["energy_cost_weight"] == 0.08
+    assert heavier["curriculum"] == by_preset["curriculum"]
+    assert resolve_config("ppo")["env_kwargs"] == {}  # the fast preset is untouched
+
+
 def test_the_fast_preset_is_the_default_and_the_zoo_stays_reachable():
     fast = resolve_config("ppo")
     assert fast["preset"] == "fast" and fast["n_envs"] == 64

@@ -8,6 +8,7 @@ PPO Swimmer settings (4 envs × 1024 steps, gamma 0.9999, 1 M steps). Precedence
 
     duck-train                                         # 400k PPO steps, the fast preset
     duck-train --preset zoo                            # the zoo's Swimmer settings, 1 M steps
+    duck-train --preset energy                         # the energy task, 2.4 M steps
     DUCK_ENV_BACKEND=numpy duck-train                  # on the NumPy reference path
     duck-train --total-timesteps 100000 --hp learning_rate=3e-4 --hp n_epochs=5
     duck-train --algo sac --total-timesteps 200000
@@ -30,6 +31,8 @@ from typing import Any
 
 import yaml
 
+from agents.training.presets import PRESETS
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -37,9 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--algo", choices=("ppo", "sac", "td3"), default=None,
                         help="algorithm (default: the YAML's, else ppo)")
-    parser.add_argument("--preset", choices=("fast", "zoo"), default=None,
-                        help="PPO settings: fast (default) or zoo (rl-baselines3-zoo's "
-                             "Swimmer settings)")
+    parser.add_argument("--preset", choices=tuple(PRESETS), default=None,
+                        help="PPO settings: fast (default), energy (the energy task: fast "
+                             "with an energy-weight curriculum, 2.4 M steps) or zoo "
+                             "(rl-baselines3-zoo's Swimmer settings)")
     parser.add_argument("--engine", choices=("sb3", "rllib"), default="sb3",
                         help="sb3 (default) or rllib: PPO on a Ray cluster, with its own "
                              "options (duck-train --engine rllib --help)")

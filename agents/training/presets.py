@@ -1,4 +1,5 @@
-"""Named PPO settings of ``duck-train`` (``--preset``): ``fast``, the default, and ``zoo``.
+"""Named PPO settings of ``duck-train`` (``--preset``): ``fast``, the default,
+``energy`` and ``zoo``.
 
 * ``fast``: many envs, short unrolls, few large gradient steps (the structure of
   legged_gym / rsl_rl and MuJoCo Playground, at this env's sample budget): 64 native envs ×
@@ -9,6 +10,11 @@
   never fall in one update (legged_gym's random initial episode length); one evaluation
   episode every 20k steps, in a worker process beside training; 400k steps.
   Chosen by measurement (docs/training.md, the settings tried and rejected).
+* ``energy``: the energy task, ≥ 9 m at ≤ 6.5 J/m on 4 of 5 seeds (docs/training.md):
+  ``fast`` with gamma 0.995 for 2.4 M steps, the env paying 0.05 per W of the servos'
+  electrical power (``energy_cost_weight``), and a curriculum on that weight on the
+  training env: 0 for the first 200k steps (the forward gait first), rising linearly to the
+  env's own value by 1.2 M steps; the evaluations judge the final weight throughout.
 * ``zoo``: rl-baselines3-zoo's PPO Swimmer settings, duck-train's defaults before: 4 envs ×
   1024 steps, minibatch 256, 10 epochs, learning rate 6e-4, gamma 0.9999, gae_lambda 0.98,
   1 M steps (``agents/training/zoo/ppo.yml`` for the zoo's own commands).
@@ -47,6 +53,7 @@ PRESETS: dict[str, dict[str, Any]] = {
             "clip_range": 0.2,
         },
     },
+    "energy": {},  # fast's, with the changes below
     # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer (1 M steps).
     "zoo": {
         "total_timesteps": 1_000_000,
@@ -66,6 +73,16 @@ PRESETS: dict[str, dict[str, Any]] = {
             "clip_range": 0.2,
         },
     },
+}
+
+
+PRESETS["energy"] = {
+    **PRESETS["fast"],
+    "total_timesteps": 2_400_000,
+    "env_kwargs": {"energy_cost_weight": 0.05},
+    "curriculum": {"energy_cost_weight": {"start": 0.0, "steps": [200_000, 1_200_000]}},
+    # the efficient gaits stroke slowly (1.2-1.5 s a cycle): a horizon of 4 s, not 2
+    "hyperparams": {**PRESETS["fast"]["hyperparams"], "gamma": 0.995},
 }
 
 

@@ -1,7 +1,7 @@
 algo: ppo
 env_id: duck_env/DuckSwim-v1
-total_timesteps: 1200000
-seed: 2
+total_timesteps: 2400000
+seed: 3
 n_envs: 64
 vec_env: native
 torch_threads: 1
@@ -34,19 +34,19 @@ curriculum:
     start: 0
     steps:
     - 200000
-    - 800000
+    - 1200000
 hyperparams:
   policy: MlpPolicy
   n_steps: 64
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.001
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   max_grad_norm: 1.0
   ent_coef: 0.0
   clip_range: 0.2
-command: duck-train --seed 2 --total-timesteps 1200000 --env energy_cost_weight=0.05
-  --env num_threads=1 --set curriculum.energy_cost_weight.start=0 --set 'curriculum.energy_cost_weight.steps=[200000,
-  800000]' --no-progress-bar --run-dir /tmp/s30/energyD_s2
-num_timesteps: 998400
+command: duck-train --total-timesteps 2400000 --hp gamma=0.995 --env energy_cost_weight=0.05
+  --set curriculum.energy_cost_weight.start=0 --set 'curriculum.energy_cost_weight.steps=[200000,
+  1200000]' --seed 3 --env num_threads=1 --no-progress-bar --run-dir /tmp/s32/r12L_s3
+num_timesteps: 2296320
