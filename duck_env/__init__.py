@@ -81,6 +81,15 @@ def is_duck_env(env_id: str) -> bool:
     return isinstance(entry_point, str) and entry_point.startswith("duck_env.envs.")
 
 
+def version_of(env_id: str):
+    """The env version (:class:`duck_env.envs.options.EnvVersion`: its number, vehicle and
+    options) ``gymnasium.make(env_id)`` builds, read off its registration without building
+    the env."""
+    import gymnasium
+
+    return load_env_creator(gymnasium.spec(env_id).entry_point).version
+
+
 def task_of(env_id: str) -> Task:
     """The task ``gymnasium.make(env_id)`` poses (a fresh copy), read off its registration
     without building the env: what the tooling asks of it (baseline, figures, hints)."""
@@ -88,9 +97,8 @@ def task_of(env_id: str) -> Task:
 
     from duck_env.envs.options import EnvOptions
 
-    spec = gymnasium.spec(env_id)
-    version = load_env_creator(spec.entry_point).version
-    options = {k: v for k, v in spec.kwargs.items() if k in version.options}
+    version = version_of(env_id)
+    options = {k: v for k, v in gymnasium.spec(env_id).kwargs.items() if k in version.options}
     return EnvOptions.of(version, **options).make_task()
 
 
@@ -134,6 +142,7 @@ __all__ = [
     "is_duck_env",
     "register_task",
     "task_of",
+    "version_of",
     "ENV_IDS",
     "HEADING_ENV_ID",
     "WAYPOINT_ENV_ID",

@@ -37,15 +37,15 @@ from duck_env.simulation.cpus import available_cpus
 # 1.5 × the paper's faster drive (t0 = 1 s: 5.75 m in 30 s, README), the gait criterion
 PAPER_DRIVE_DISTANCE = 5.75  # m
 THRESHOLD = 1.5 * PAPER_DRIVE_DISTANCE  # 8.625 m
-# v0's own drive at t0 = 1 s swims 1.245 m (docs/v0.md, duck-evaluate --env-id ...-v0)
-V0_PAPER_DRIVE_DISTANCE = 1.245  # m
+# the paper's drive at t0 = 1 s on each env version's vehicle (m in 30 s): v0's swims
+# 1.245 m (docs/v0.md, duck-evaluate --env-id duck_env/DuckSwim-v0)
+PAPER_DRIVE_DISTANCES = {0: 1.245, 1: PAPER_DRIVE_DISTANCE}
 
 
 def threshold_of(env_id: str) -> float:
     """The gait criterion on ``env_id`` (m in 30 s): 1.5 × the paper's drive at t0 = 1 s
-    on that env's vehicle (v0's is not v1's)."""
-    return 1.5 * (V0_PAPER_DRIVE_DISTANCE if env_id == duck_env.ENV_ID_V0
-                  else PAPER_DRIVE_DISTANCE)
+    on that env's vehicle (its version's: v0's is not v1's)."""
+    return 1.5 * PAPER_DRIVE_DISTANCES[duck_env.version_of(env_id).number]
 
 
 @dataclass(frozen=True)
