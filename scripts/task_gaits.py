@@ -12,7 +12,9 @@ success test.
 
 Per seed (:func:`agents.benchmark.task_gaits.run_task_gaits`): a clone of the steering
 baseline, ``duck-train``'s default preset from it, and the best policy beside the baseline
-over ``--episodes`` seeded episodes. Writes ``runs.json``, ``summary.md`` and each seed's
+over ``--episodes`` seeded episodes; with ``--select-episodes N``, the gait is instead the
+checkpoint with the most successes over N validation episodes, which no comparison
+episode is among. Writes ``runs.json``, ``summary.md`` and each seed's
 run folder (``runs/seed<k>/best`` is its gait). A killed run continues with the same
 ``--out``.
 """
@@ -44,13 +46,19 @@ def main(argv: list[str] | None = None) -> dict:
                              "--out) instead of a clone of the baseline")
     parser.add_argument("--preset", choices=["fast", "zoo"], default=None,
                         help="the PPO runs' settings (duck-train --preset; default fast)")
+    parser.add_argument("--select-episodes", type=int, default=None, metavar="N",
+                        help="each seed's gait is its checkpoint (or best/) with the most "
+                             "successes over N validation episodes (seeds 1000, ...), not "
+                             "the best-return one; adds the selection to seeds already run")
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
+    if args.select_episodes is not None and args.select_episodes < 1:
+        parser.error(f"--select-episodes must be >= 1, got {args.select_episodes}")
     index = run_task_gaits(args.env_id, args.seeds, args.out,
                            assignments=[f"env_kwargs.{a}" for a in args.env] + args.set,
                            episodes=args.episodes, randomize=args.randomize,
                            clone_steps=args.clone_steps, start_from=args.start_from,
-                           preset=args.preset)
+                           preset=args.preset, select_episodes=args.select_episodes)
     print(summary_table(index))
     return index
 

@@ -405,6 +405,50 @@ def test_task_gaits_chain_writes_its_files_and_counts_seeds(tmp_path):
         run_task_gaits("duck_env/DuckSwim-v1", [0], tmp_path / "forward")
 
 
+def test_task_gait_selection_ranks_by_successes_then_return_then_earliest():
+    """The selection's rule: more validation successes win whatever the return (these
+    tasks' returns do not track their success tests); equal successes, the higher mean
+    return; equal both, the earlier policy."""
+    from agents.benchmark.task_gaits import pick
+
+    scores = [{"policy": "a", "successes": 3, "mean_return": 90.0},
+              {"policy": "b", "successes": 4, "mean_return": 10.0},
+              {"policy": "c", "successes": 4, "mean_return": 10.0},
+              {"policy": "d", "successes": 2, "mean_return": 500.0}]
+    assert pick(scores)["policy"] == "b"
+    assert pick(scores[2:])["policy"] == "c"
+    assert pick([scores[0], {**scores[0], "policy": "e", "mean_return": 91.0}])["policy"] == "e"
+
+
+def test_task_gaits_chain_selects_each_seeds_gait_on_validation_episodes(tmp_path):
+    """``select_episodes``: every checkpoint and ``best/`` of a seed's run is scored on
+    validation episodes whose seeds are none of the comparison's, the pick is copied to
+    ``runs/seed<k>/selected`` (loadable), judged over the comparison's episodes as the gait
+    was, and the summary counts seeds by the pick."""
+    from agents.benchmark.task_gaits import VALIDATION_SEED, pick, run_task_gaits
+    from agents.policies.loading import load_policy
+
+    kwargs = {"assignments": ["total_timesteps=4096", "n_envs=4", "hyperparams.n_steps=512",
+                              "eval.freq=2048", "checkpoint_freq=2048"],
+              "episodes": 1, "clone_steps": 800, "clone_epochs": 1}
+    index = run_task_gaits("duck_env/DuckWaypoint-v1", [0], tmp_path, select_episodes=1,
+                           **kwargs)
+    selection = index["runs"][0]["selection"]
+    assert [s["policy"] for s in selection["scores"]] == ["2,048 steps", "4,096 steps", "best"]
+    assert selection["first_seed"] == VALIDATION_SEED >= index["episodes"]
+    assert selection["selected"] == pick(selection["scores"])["policy"]
+    selected = tmp_path / "runs" / "seed0" / "selected"
+    import duck_env
+
+    env = duck_env.make("duck_env/DuckWaypoint-v1")
+    load_policy(selected, env)
+    env.close()
+    assert selection["successes"] == round(selection["gait"]["success_rate"])
+    table = (tmp_path / "summary.md").read_text()
+    assert f"| {selection['successes']}/1 ({selection['selected']}) |" in table
+    assert f"{int(selection['successes'] >= 1)} of 1 seeds at ≥ 1/1" in table
+
+
 def test_the_evaluation_tallies_each_episodes_electrical_energy():
     """The evaluation's energy is the time integral of the servos' positive electrical
     power, episode by episode and env by env (E = Σ max(P, 0)·Δt over the 20-ms steps),

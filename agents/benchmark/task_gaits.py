@@ -34,6 +34,68 @@ CLONE_STEPS = 100_000  # baseline env steps the clone is fitted on
 CLONE_EPOCHS = 15
 EVAL_EPISODES = 8  # per in-training evaluation, side by side: one task draw is noisy
 PASS_EPISODES = 18  # of 20: the issue's bar for a task gait
+# validation episodes' first seed (``select_episodes``): apart from the comparison's
+# seeds 0, 1, ... and from the in-training evaluations' stream (seed + 10,000)
+VALIDATION_SEED = 1_000
+
+
+def candidates(run_dir: Path) -> list[tuple[str, Path]]:
+    """The policies of a run a selection chooses among: each checkpoint (its model
+    ``.zip``, the VecNormalize statistics beside it) by its env steps, then ``best/``."""
+    found = []
+    for model in (run_dir / "checkpoints").glob("rl_model_*_steps.zip"):
+        steps = model.stem.removeprefix("rl_model_").removesuffix("_steps")
+        if steps.isdigit():
+            found.append((int(steps), model))
+    return [(f"{steps:,} steps", model) for steps, model in sorted(found)] + [
+        ("best", run_dir / "best")]
+
+
+def pick(scores: list[dict[str, Any]]) -> dict[str, Any]:
+    """The score with the most ``successes``, the higher ``mean_return`` breaking ties and
+    the first of equals winning (an earlier policy: a later one must do better)."""
+    return max(scores, key=lambda score: (score["successes"], score["mean_return"]))
+
+
+def select_by_validation(run_dir: Path, env_id: str, episodes: int,
+                         env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Score every :func:`candidates` policy of ``run_dir`` by the task's success test
+    over ``episodes`` validation episodes (seeds :data:`VALIDATION_SEED`, ... : none of them
+    is a comparison episode) and copy the one with the most successes, the mean return
+    breaking ties, to ``run_dir/selected``. The in-training evaluations keep the best
+    *return*, which these tasks' returns do not rank by success (their env pages say how).
+    Returns the winner's label and every candidate's successes and mean return."""
+    from tqdm import tqdm
+
+    from agents.evaluation.tasks import task_rollout
+    from agents.policies.loading import load_policy
+
+    env = duck_env.make(env_id, **(env_kwargs or {}))
+    scores = []
+    for label, path in tqdm(candidates(run_dir), desc="validation", unit="policy",
+                            leave=False):
+        policy = load_policy(path, env)
+        runs = [task_rollout(env, policy, VALIDATION_SEED + k)[0] for k in range(episodes)]
+        scores.append({"policy": label, "path": str(path),
+                       "successes": sum(run.success for run in runs),
+                       "mean_return": float(np.mean([run.episode_return for run in runs]))})
+    env.close()
+    winner = pick(scores)
+    selected = run_dir / "selected"
+    if selected.exists():
+        shutil.rmtree(selected)
+    source = Path(winner["path"])
+    if source.is_dir():
+        shutil.copytree(source, selected)
+    else:
+        selected.mkdir()
+        shutil.copy2(source, selected / "model.zip")
+        steps = source.stem.removeprefix("rl_model_")
+        shutil.copy2(source.with_name(f"rl_model_vecnormalize_{steps}.pkl"),
+                     selected / "vecnormalize.pkl")
+        shutil.copy2(run_dir / "config.yaml", selected / "config.yaml")
+    return {"episodes": episodes, "first_seed": VALIDATION_SEED,
+            "selected": winner["policy"], "scores": scores}
 
 
 def chain_config(env_id: str, seed: int, clone_dir: Path,
@@ -53,7 +115,8 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
                    randomize: bool = False, clone_steps: int = CLONE_STEPS,
                    clone_epochs: int = CLONE_EPOCHS,
                    start_from: str | Path | None = None,
-                   preset: str | None = None) -> dict[str, Any]:
+                   preset: str | None = None,
+                   select_episodes: int | None = None) -> dict[str, Any]:
     """Clone, train and judge ``env_id``'s gait for each of ``seeds`` in ``out``
     (``out/clones/seed<k>``, ``out/runs/seed<k>``); ``assignments`` apply to the clone's
     env and the PPO run alike; the comparison runs ``episodes`` seeded episodes, in
@@ -61,8 +124,10 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
     steps for ``clone_epochs`` epochs. ``start_from``: instead of a clone, each seed starts
     from the gait of the same seed in that earlier output folder (``runs/seed<k>/best``;
     e.g. the waypoint task from the heading gaits, whose bearing entries it shares).
-    ``preset``: the PPO runs' (``duck-train --preset``). Seeds already in ``runs.json`` are
-    kept."""
+    ``preset``: the PPO runs' (``duck-train --preset``). ``select_episodes``: each seed's
+    gait is the policy :func:`select_by_validation` picks over that many validation
+    episodes (``runs/seed<k>/selected``), not the best-return one; a seed already run
+    gets its selection added. Seeds already in ``runs.json`` are kept."""
     from tqdm import tqdm
 
     from agents.training.cloning import clone, clone_config
@@ -82,9 +147,17 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
                   "clone_steps": clone_steps, "clone_epochs": clone_epochs,
                   "start_from": None if start_from is None else str(start_from),
                   "preset": preset or "fast"})
+    if select_episodes is not None:
+        index["select_episodes"] = select_episodes
     done = {run["seed"] for run in index["runs"]}
     for seed in tqdm(seeds, desc=f"{env_id.split('/')[-1]} seeds", unit="seed"):
         if seed in done:
+            run = next(run for run in index["runs"] if run["seed"] == seed)
+            if select_episodes is not None and "selection" not in run:
+                run["selection"] = _selection(out / "runs" / f"seed{seed}", env_id,
+                                              select_episodes, episodes, randomize,
+                                              assignments, preset)
+                index_path.write_text(json.dumps(index, indent=1))
             continue
         clone_dir, run_dir = out / "clones" / f"seed{seed}", out / "runs" / f"seed{seed}"
         for folder in (clone_dir, run_dir):  # a seed killed before it was indexed
@@ -116,9 +189,32 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
             "successes": round(gait["success_rate"] * episodes),
             "baseline_successes": round(baseline["success_rate"] * episodes),
             "gait": gait, "baseline": baseline, "table": result["table"]})
+        if select_episodes is not None:
+            index["runs"][-1]["selection"] = _selection(run_dir, env_id, select_episodes,
+                                                        episodes, randomize, assignments,
+                                                        preset)
         index_path.write_text(json.dumps(index, indent=1))
     (out / "summary.md").write_text(summary_page(index))
     return index
+
+
+def _selection(run_dir: Path, env_id: str, select_episodes: int, episodes: int,
+               randomize: bool, assignments: list[str] | None,
+               preset: str | None) -> dict[str, Any]:
+    """:func:`select_by_validation` on one seed's run, then its pick judged as the gait
+    was (the comparison's ``episodes`` seeded episodes)."""
+    config = resolve_config("ppo", overrides={"env_id": env_id}, assignments=assignments,
+                            preset=preset)
+    env_kwargs = build_env_kwargs(config["env_kwargs"], single=True)
+    selection = select_by_validation(run_dir, env_id, select_episodes,
+                                     {**env_kwargs, **({"randomize": True} if randomize
+                                                       else {})})
+    result = compare(env_id, [str(run_dir / "selected")], episodes=episodes,
+                     randomize=randomize, out=run_dir / "eval_selected",
+                     names=["PPO (selected)"], env_kwargs=env_kwargs)
+    gait = result["policies"]["PPO (selected)"]["summary"]
+    return {**selection, "successes": round(gait["success_rate"] * episodes), "gait": gait,
+            "table": result["table"]}
 
 
 def summary_table(index: dict[str, Any]) -> str:
@@ -126,15 +222,22 @@ def summary_table(index: dict[str, Any]) -> str:
     seconds), then how many seeds pass (≥ 18 of 20, scaled to the episodes run)."""
     episodes = index["episodes"]
     bar = int(np.ceil(PASS_EPISODES / 20 * episodes))
-    lines = ["| seed | gait: success | baseline: success | PPO env steps | clone + PPO wall s "
-             "| env steps/s |", "|---|---|---|---|---|---|"]
     runs = sorted(index["runs"], key=lambda run: run["seed"])
+    selected = any("selection" in run for run in runs)
+    lines = ["| seed | gait: success | baseline: success | PPO env steps | clone + PPO wall s "
+             "| env steps/s |" + (" selected by validation: success (policy) |" if selected
+                                  else ""),
+             "|---|---|---|---|---|---|" + ("---|" if selected else "")]
     for run in runs:
+        pick = run.get("selection")
         lines.append(f"| {run['seed']} | {run['successes']}/{episodes} | "
                      f"{run['baseline_successes']}/{episodes} | {run['env_steps']:,} | "
                      f"{run['clone_wall_s'] + run['train_wall_s']:.0f} | "
-                     f"{run['env_steps_per_s']:,.0f} |")
-    passed = sum(run["successes"] >= bar for run in runs)
+                     f"{run['env_steps_per_s']:,.0f} |"
+                     + (f" {pick['successes']}/{episodes} ({pick['selected']}) |" if pick
+                        else (" - |" if selected else "")))
+    # the gait is the selected policy where there is one
+    passed = sum(run.get("selection", run)["successes"] >= bar for run in runs)
     lines.append(f"\n{passed} of {len(runs)} seeds at ≥ {bar}/{episodes} "
                  f"({index['env_id']}{', randomized water' if index['randomize'] else ''}).")
     return "\n".join(lines)
