@@ -224,7 +224,8 @@ def summary_table(index: dict[str, Any]) -> str:
     bar = int(np.ceil(PASS_EPISODES / 20 * episodes))
     runs = sorted(index["runs"], key=lambda run: run["seed"])
     selected = any("selection" in run for run in runs)
-    lines = ["| seed | gait: success | baseline: success | PPO env steps | clone + PPO wall s "
+    lines = [f"| seed | {'best-return gait' if selected else 'gait'}: success | baseline: "
+             "success | PPO env steps | clone + PPO wall s "
              "| env steps/s |" + (" selected by validation: success (policy) |" if selected
                                   else ""),
              "|---|---|---|---|---|---|" + ("---|" if selected else "")]
