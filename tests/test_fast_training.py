@@ -449,6 +449,32 @@ def test_task_gaits_chain_selects_each_seeds_gait_on_validation_episodes(tmp_pat
     assert f"{int(selection['successes'] >= 1)} of 1 seeds at ≥ 1/1" in table
 
 
+def test_the_seed_intervals_count_the_committed_runs_the_docs_quote():
+    """scripts/seed_intervals.py reads the committed per-seed runs: the energy preset meets
+    its goal on 4 of 5 seeds, the heading chain holds >= 18/20 on 4, the waypoint chain's
+    picks reach >= 18/20 on 5 (docs/training.md), and each row's IQM lies in its CI and
+    within the seeds' range."""
+    pytest.importorskip("rliable")
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "seed_intervals.py"
+    spec = importlib.util.spec_from_file_location("seed_intervals", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    table = module.main()
+    assert "4 of 5 at ≥ 9 m and ≤ 6.5 J/m" in table
+    assert "| DuckHeading-v1: held, of 20 | 5 |" in table and "4 of 5 at ≥ 18 |" in table
+    assert "5 of 5 at ≥ 18 |" in table
+    rows = re.findall(
+        r"\| ([\d.]+) \[([\d.]+), ([\d.]+)\][^|]*\| [\d.]+ \(([\d.]+)-([\d.]+)\)", table)
+    assert len(rows) == 4
+    for iqm, low, high, least, most in rows:
+        assert float(low) <= float(iqm) <= float(high)
+        assert float(least) <= float(iqm) <= float(most)
+
+
 def test_the_evaluation_tallies_each_episodes_electrical_energy():
     """The evaluation's energy is the time integral of the servos' positive electrical
     power, episode by episode and env by env (E = Σ max(P, 0)·Δt over the 20-ms steps),
