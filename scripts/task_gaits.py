@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 
 from agents.benchmark.task_gaits import run_task_gaits, summary_table
+from agents.training.presets import PRESETS
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--start-from", default=None, metavar="DIR",
                         help="start each seed from DIR/runs/seed<k>/best (an earlier "
                              "--out) instead of a clone of the baseline")
-    parser.add_argument("--preset", choices=["fast", "zoo"], default=None,
+    parser.add_argument("--preset", choices=tuple(PRESETS), default=None,
                         help="the PPO runs' settings (duck-train --preset; default fast)")
     parser.add_argument("--select-episodes", type=int, default=None, metavar="N",
                         help="each seed's gait is its checkpoint (or best/) with the most "

@@ -68,7 +68,8 @@ def select_by_validation(run_dir: Path, env_id: str, episodes: int,
     from tqdm import tqdm
 
     from agents.evaluation.tasks import task_rollout
-    from agents.policies.loading import load_policy
+    from agents.policies.loading import load_policy, policy_files
+    from agents.training.run_files import CONFIG_FILE, MODEL_FILE, VECNORM_FILE
 
     env = duck_env.make(env_id, **(env_kwargs or {}))
     scores = []
@@ -87,13 +88,12 @@ def select_by_validation(run_dir: Path, env_id: str, episodes: int,
     source = Path(winner["path"])
     if source.is_dir():
         shutil.copytree(source, selected)
-    else:
+    else:  # a checkpoint: its model, its VecNormalize pair and the run's config
         selected.mkdir()
-        shutil.copy2(source, selected / "model.zip")
-        steps = source.stem.removeprefix("rl_model_")
-        shutil.copy2(source.with_name(f"rl_model_vecnormalize_{steps}.pkl"),
-                     selected / "vecnormalize.pkl")
-        shutil.copy2(run_dir / "config.yaml", selected / "config.yaml")
+        for found, name in zip(policy_files(source), (MODEL_FILE, VECNORM_FILE, CONFIG_FILE),
+                               strict=True):
+            if found is not None:
+                shutil.copy2(found, selected / name)
     return {"episodes": episodes, "first_seed": VALIDATION_SEED,
             "selected": winner["policy"], "scores": scores}
 

@@ -104,12 +104,16 @@ class LimitRecorder:
 class HarshDrive:
     """A named harsh drive with SB3's ``predict``: ``bang_bang`` (both feet ±1, flipping
     every 0.1 s), ``bang_bang_antiphase`` (the feet opposite) or ``random`` (uniform). Its
-    ``state`` counts the episode's steps (the clock is steps × ``dt``)."""
+    ``state`` counts the episode's steps (the clock is steps × ``dt``); ``switch_period``
+    (s) is the bang-bang drives' time between flips."""
 
-    def __init__(self, name: str, dt: float, seed: int = 0):
+    def __init__(self, name: str, dt: float, seed: int = 0,
+                 switch_period: float = SWITCH_PERIOD):
         if name not in HARSH_DRIVES:
             raise ValueError(f"drive={name!r} is not one of {HARSH_DRIVES}")
-        self.name, self.dt = name, float(dt)
+        if not switch_period > 0:
+            raise ValueError(f"switch_period must be > 0 s, got {switch_period!r}")
+        self.name, self.dt, self.switch_period = name, float(dt), float(switch_period)
         self._rng = np.random.default_rng(seed)
 
     def predict(self, observation: np.ndarray, state: int | None = None,
@@ -119,7 +123,7 @@ class HarshDrive:
             else state
         if self.name == "random":
             return self._rng.uniform(-1.0, 1.0, 2), steps + 1
-        sign = 1.0 if int(steps * self.dt / SWITCH_PERIOD + 1e-9) % 2 == 0 else -1.0
+        sign = 1.0 if int(steps * self.dt / self.switch_period + 1e-9) % 2 == 0 else -1.0
         return np.array([sign, sign if self.name == "bang_bang" else -sign]), steps + 1
 
 

@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 import duck_env
+from agents.evaluation.limits import HarshDrive
 from agents.evaluation.rollouts import rollout
 from agents.evaluation.tasks import judged_by_task, task_rollout
 from agents.paper.experiment import run_prescribed
@@ -22,23 +23,26 @@ from duck_env.envs.options import CONTROL_STEP
 __all__ = ["CONTROL_STEP", "STRESS_STROKES", "distance_at", "stroke_distance"]
 
 
-def _bang_bang(switch_s: float, antiphase: bool = False):
-    """±1 on both servos, switching every ``switch_s`` s, a whole number of control steps
-    (the right foot mirrored with ``antiphase``)."""
-    steps = round(switch_s / CONTROL_STEP)
-    def command(step: int) -> np.ndarray:
-        sign = 1.0 if step // steps % 2 == 0 else -1.0
-        return np.array([sign, -sign if antiphase else sign])
-    return command
+class _FullCommandSine:
+    """Both servos at u = sin(2π f t), full command, with SB3's ``predict``; ``state``
+    counts the episode's steps (as :class:`~agents.evaluation.limits.HarshDrive`)."""
+
+    def __init__(self, frequency: float, dt: float):
+        self.frequency, self.dt = float(frequency), float(dt)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        steps = 0 if state is None or (episode_start is not None and episode_start.any()) \
+            else state
+        return np.full(2, np.sin(2 * np.pi * self.frequency * steps * self.dt)), steps + 1
 
 
-# Open-loop strokes a new user tries, the servo's harshest (issue 22 item 4): control step
-# k (20 ms each) -> the two servo commands
+# Open-loop strokes a new user tries, the servo's harshest (issue 22 item 4): each makes
+# its policy for the env's control step dt (s)
 STRESS_STROKES = {
-    "bang-bang every 0.1 s": _bang_bang(0.1),
-    "5 Hz sine at full command": lambda step: np.full(
-        2, np.sin(2 * np.pi * 5.0 * step * CONTROL_STEP)),
-    "antiphase bang-bang every 0.06 s": _bang_bang(0.06, antiphase=True),
+    "bang-bang every 0.1 s": lambda dt: HarshDrive("bang_bang", dt),
+    "5 Hz sine at full command": lambda dt: _FullCommandSine(5.0, dt),
+    "antiphase bang-bang every 0.06 s": lambda dt: HarshDrive("bang_bang_antiphase", dt,
+                                                              switch_period=0.06),
 }
 
 
@@ -46,19 +50,13 @@ def stroke_distance(name: str, config: DuckConfig, seconds: float = 30.0) -> flo
     """Hull x displacement (m) after ``seconds`` on DuckSwim-v1 with vehicle ``config``
     under the open-loop stress stroke ``name`` (:data:`STRESS_STROKES`), no reset noise;
     ``RuntimeError`` if the simulation diverged."""
-    command = STRESS_STROKES[name]
     env = duck_env.make(duck_env.ENV_ID, config=config, reset_noise_scale=0.0,
                         episode_seconds=seconds)
-    _, info = env.reset(seed=0)
-    start, step, done = info["x_position"], 0, False
-    while not done:
-        _, _, terminated, truncated, info = env.step(
-            command(step).astype(np.float32))
-        step, done = step + 1, terminated or truncated
+    summary, _ = rollout(env, STRESS_STROKES[name](env.unwrapped.dt), seed=0)
     env.close()
-    if info["diverged"]:
+    if summary.diverged:
         raise RuntimeError(f"the stroke {name!r} diverged at timestep {config.timestep}")
-    return float(info["x_position"] - start)
+    return summary.distance
 
 
 def distance_at(kind: str, what: float | str, config: DuckConfig, seconds: float = 30.0,

@@ -61,8 +61,9 @@ class TrainedPolicy:
         return (action if batched else action[0]), clock + self.dt
 
 
-def _locate(path: Path) -> tuple[Path, Path | None, Path | None]:
-    """(model zip, VecNormalize pkl or None, config yaml or None) for a folder or a zip."""
+def policy_files(path: Path) -> tuple[Path, Path | None, Path | None]:
+    """(model zip, VecNormalize pkl or None, config yaml or None) for a folder or a zip
+    (a checkpoint's: its VecNormalize pair, the run folder's config)."""
     if path.is_dir():
         model = path / MODEL_FILE
         if not model.exists():
@@ -188,7 +189,7 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
         return _policy(model, vecnormalize, config, env, folder / WEIGHTS_FILE, path)
     from stable_baselines3 import PPO, SAC, TD3
 
-    model_path, vecnorm_path, config_path = _locate(Path(path))
+    model_path, vecnorm_path, config_path = policy_files(Path(path))
     _warn_pickle(model_path)
     config = yaml.safe_load(config_path.read_text()) if config_path else {}
     algo = str(config.get("algo", "")).lower()
