@@ -29,31 +29,40 @@ from typing import Any
 
 DEFAULT_PRESET = "fast"
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "fast": {
-        "total_timesteps": 400_000,
-        "n_envs": 64,
-        "stagger_episodes": True,
-        "adaptive_lr": {"target_kl": 0.01, "min_lr": 1e-5, "max_lr": 1e-2},
-        "checkpoint_freq": 100_000,
-        # one episode per evaluation (a deterministic policy's episodes differ only by the
-        # ±1e-3 reset noise), the cheap in-training signal, run in a worker process while
-        # training goes on; the final comparison and the benchmark score 10 seeded episodes
-        "eval": {"freq": 20_000, "episodes": 1, "background": True},
-        "hyperparams": {
-            "policy": "MlpPolicy",
-            "n_steps": 64,
-            "batch_size": 1024,
-            "n_epochs": 5,
-            "learning_rate": 1e-3,
-            "gamma": 0.99,
-            "gae_lambda": 0.95,
-            "max_grad_norm": 1.0,
-            "ent_coef": 0.0,
-            "clip_range": 0.2,
-        },
+_FAST: dict[str, Any] = {
+    "total_timesteps": 400_000,
+    "n_envs": 64,
+    "stagger_episodes": True,
+    "adaptive_lr": {"target_kl": 0.01, "min_lr": 1e-5, "max_lr": 1e-2},
+    "checkpoint_freq": 100_000,
+    # one episode per evaluation (a deterministic policy's episodes differ only by the
+    # ±1e-3 reset noise), the cheap in-training signal, run in a worker process while
+    # training goes on; the final comparison and the benchmark score 10 seeded episodes
+    "eval": {"freq": 20_000, "episodes": 1, "background": True},
+    "hyperparams": {
+        "policy": "MlpPolicy",
+        "n_steps": 64,
+        "batch_size": 1024,
+        "n_epochs": 5,
+        "learning_rate": 1e-3,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "max_grad_norm": 1.0,
+        "ent_coef": 0.0,
+        "clip_range": 0.2,
     },
-    "energy": {},  # fast's, with the changes below
+}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "fast": _FAST,
+    "energy": {
+        **_FAST,
+        "total_timesteps": 2_400_000,
+        "env_kwargs": {"energy_cost_weight": 0.05},
+        "curriculum": {"energy_cost_weight": {"start": 0.0, "steps": [200_000, 1_200_000]}},
+        # the efficient gaits stroke slowly (1.2-1.5 s a cycle): a horizon of 4 s, not 2
+        "hyperparams": {**_FAST["hyperparams"], "gamma": 0.995},
+    },
     # rl-baselines3-zoo hyperparams/ppo.yml, Swimmer (1 M steps).
     "zoo": {
         "total_timesteps": 1_000_000,
@@ -73,16 +82,6 @@ PRESETS: dict[str, dict[str, Any]] = {
             "clip_range": 0.2,
         },
     },
-}
-
-
-PRESETS["energy"] = {
-    **PRESETS["fast"],
-    "total_timesteps": 2_400_000,
-    "env_kwargs": {"energy_cost_weight": 0.05},
-    "curriculum": {"energy_cost_weight": {"start": 0.0, "steps": [200_000, 1_200_000]}},
-    # the efficient gaits stroke slowly (1.2-1.5 s a cycle): a horizon of 4 s, not 2
-    "hyperparams": {**PRESETS["fast"]["hyperparams"], "gamma": 0.995},
 }
 
 
