@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> None:
                             sigma0=args.sigma0, seed=args.seed, env_id=args.env_id)
     stroke = search_stroke(settings)
     stroke.save(args.out)
-    from agents.benchmark.runs import gait_figures
+    from agents.benchmark.scoring import gait_figures
 
     scored = gait_figures(args.env_id, args.out, {}, episodes=args.episodes)
     stroke.info["score"] = scored

@@ -201,7 +201,8 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
     for run in index["runs"]:
         with open(out / run["raw_csv"]) as handle:
             rows = list(csv.DictReader(handle))
-        assert rows and set(rows[0]) == {"env_steps", "wall_s", "return", "metric"}
+        assert rows and set(rows[0]) == {"env_steps", "wall_s", "return", "metric",
+                                         "cost_of_transport"}
         assert np.isfinite(run["final"]["metric"]) and run["env_steps"] >= 2048
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary) == 2
@@ -212,7 +213,7 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
     assert baselines["paper-t0-1"]["metric"] == pytest.approx(5.75, abs=0.01)
     assert baselines["bang-bang"]["metric"] == pytest.approx(8.50, abs=0.01)
     assert baselines["paper-t0-2"]["metric"] < baselines["paper-t0-1"]["metric"]
-    assert "Open-loop baselines" in (out / "summary.md").read_text()
+    assert "Open-loop references" in (out / "summary.md").read_text()
     # a second call with the same folder runs nothing again, nor scores the baselines again
     index["baselines"][0]["final"]["metric"] = 123.0  # a mark a new scoring would undo
     (out / "runs.json").write_text(json.dumps(index))
@@ -221,6 +222,47 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
     again = json.loads((out / "runs.json").read_text())
     assert len(again["runs"]) == 2
     assert again["baselines"][0]["final"]["metric"] == 123.0
+
+
+def test_the_benchmark_runs_the_task_chain_and_judges_it_by_success(tmp_path):
+    """The task settings end to end on a tiny configuration: the heading runs start from
+    a clone of the steering controller, the waypoint runs from the heading gait of the
+    same seed; each raw CSV's metric is the in-training success rate (a fraction), each
+    gait is the validation's pick, judged over twice the final episodes; the task's
+    baseline is scored beside them; the summary has a section per task."""
+    pytest.importorskip("rliable")
+    from agents.cli.benchmark import main
+
+    out = tmp_path / "bench"
+    main(["--settings", "ppo-heading", "ppo-waypoint", "--seeds", "0", "--out", str(out),
+          "--set", "total_timesteps=2048", "--set", "n_envs=4", "--set", "eval.freq=1024",
+          "--set", "eval.episodes=2", "--set", "env_kwargs.episode_seconds=1.0",
+          "--set", "checkpoint_freq=1024", "--final-episodes", "1", "--clone-steps", "512",
+          "--select-episodes", "2"])
+    index = json.loads((out / "runs.json").read_text())
+    heading, waypoint = index["runs"]
+    assert (heading["setting"], waypoint["setting"]) == ("ppo-heading", "ppo-waypoint")
+    assert "clones" in heading["started_from"]
+    assert waypoint["started_from"] == str(out / heading["gait"])
+    for run in index["runs"]:
+        with open(out / run["raw_csv"]) as handle:
+            metrics = [float(row["metric"]) for row in csv.DictReader(handle)]
+        assert metrics and all(0.0 <= m <= 1.0 for m in metrics)
+        assert run["gait"].endswith("selected") and run["selection"]["episodes"] == 2
+        assert run["final"]["episodes"] == 2 and 0 <= run["final"]["successes"] <= 2
+        assert run["metric"] == "success rate" and run["threshold"] == 0.9
+    assert {row["baseline"] for row in index["baselines"]} == {"task-baseline"}
+    text = (out / "summary.md").read_text()
+    assert "## DuckHeading-v1" in text and "## DuckWaypoint-v1" in text
+
+
+def test_a_setting_without_its_start_is_refused():
+    from agents.benchmark.runs import cases
+
+    with pytest.raises(ValueError, match="ppo-heading"):
+        cases(["ppo-waypoint"], ["duck_env/DuckSwim-v1"], [0])
+    assert [c[0] for c in cases(["ppo-waypoint", "ppo-heading"], [], [0])] == [
+        "ppo-heading", "ppo-waypoint"]
 
 
 def test_the_forward_reward_telescopes_to_the_distance_swum():

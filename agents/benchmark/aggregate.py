@@ -3,8 +3,10 @@ confidence intervals, performance profiles, learning curves with bands.
 
 Reads the folder :func:`agents.benchmark.runs.run_benchmark` writes (``runs.json`` and one
 ``raw/<run>.csv`` per run) and writes ``summary.json``, ``summary.md``,
-``learning_curves.png`` (the task's metric against env steps and against wall seconds) and
-``performance_profile.png``. With 5 seeds, the IQM is the mean of the middle three.
+``learning_curves.png`` (each task's metric against env steps and against wall seconds, a
+row per task) and ``performance_profile.png`` (a panel per task). The runs are grouped by
+task (forward swimming, the energy task, heading, waypoint: each judged by its own metric
+and goal), then by setting. With 5 seeds, the IQM is the mean of the middle three.
 """
 
 from __future__ import annotations
@@ -53,7 +55,19 @@ def read_runs(folder: str | Path) -> list[dict[str, Any]]:
                            for row in csv.DictReader(handle)]
         if not run["rows"]:
             raise ValueError(f"{run['raw_csv']}: no evaluation rows")
+        for row in run["rows"]:  # raw files written before the column existed
+            row.setdefault("cost_of_transport", math.nan)
+        run.setdefault("task", run["env_id"].split("/")[-1])
+        run.setdefault("max_cost_of_transport", None)
     return runs
+
+
+def by_task(runs: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """The runs by their task (``run["task"]``: one metric and goal each), in order."""
+    tasks: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for run in runs:
+        tasks[run["task"]].append(run)
+    return tasks
 
 
 def group_key(run: dict[str, Any]) -> str:
@@ -98,9 +112,13 @@ def curves_on(runs: list[dict[str, Any]], axis: str, grid: np.ndarray) -> np.nda
     return np.asarray(values)[:, None, :]
 
 
-def first_reaching(rows: list[dict[str, float]], threshold: float) -> dict[str, float] | None:
-    """The first evaluation row whose metric reaches ``threshold``; None if none does."""
-    return next((row for row in rows if row["metric"] >= threshold), None)
+def first_reaching(rows: list[dict[str, float]], threshold: float,
+                   max_cost_of_transport: float | None = None) -> dict[str, float] | None:
+    """The first evaluation row whose metric reaches ``threshold`` (and whose cost of
+    transport is at most ``max_cost_of_transport`` where given); None if none does."""
+    return next((row for row in rows if row["metric"] >= threshold
+                 and (max_cost_of_transport is None
+                      or row["cost_of_transport"] <= max_cost_of_transport)), None)
 
 
 def return_at(runs: list[dict[str, Any]], metric: float) -> dict[str, float]:
@@ -127,24 +145,51 @@ def _median_range(values: list[float]) -> dict[str, float]:
             "max": float(max(finite)), "n": len(finite)}
 
 
+def return_for_success(runs: list[dict[str, Any]], rate: float) -> dict[str, float]:
+    """The lowest mean return R such that every evaluation of ``runs`` whose mean return
+    reached R passed the task in at least ``rate`` of its episodes (NaN if the
+    best-returning evaluation did not): the basis of a task env's ``reward_threshold``,
+    whose return does not rank evaluations by success. Also how many evaluations reached
+    R, and how many below it passed too (the return misses those)."""
+    rows = sorted((row for run in runs for row in run["rows"]), key=lambda r: -r["return"])
+    above = 0
+    while above < len(rows) and rows[above]["metric"] >= rate:
+        above += 1
+    # R must also exclude the first failing evaluation: ties at its return fall below R
+    value = rows[above - 1]["return"] if above else math.nan
+    if above < len(rows) and above and rows[above]["return"] == value:
+        value = math.nan
+    passing_below = sum(row["metric"] >= rate for row in rows[above:])
+    return {"value": float(value), "rate": rate, "evaluations": len(rows),
+            "evaluations_at_or_above": above, "passing_below": int(passing_below)}
+
+
 def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per group (setting × env): IQM [CI] of the final and best metric, and the median and
-    range of steps and wall seconds to the threshold, of env steps/s, and how many seeds
-    reached it."""
+    """Per group (setting × env): IQM [CI] of the final metric, how many seeds' gaits meet
+    the goal, the median and range of steps and wall seconds to the goal's first
+    evaluation, of env steps/s, and how many seeds reached it in training."""
     groups = grouped(runs)
     summary = {}
     for key, members in groups.items():
-        threshold = members[0]["threshold"]
+        first = members[0]
+        threshold, bound = first["threshold"], first.get("max_cost_of_transport")
         finals = np.array([run["final"]["metric"] for run in members])
-        hits = [first_reaching(run["rows"], threshold) for run in members]
+        hits = [first_reaching(run["rows"], threshold, bound) for run in members]
         iqm, low, high = interval_estimate(finals)
+        costs = [run["final"].get("cost_of_transport", math.nan) for run in members]
         summary[key] = {
-            "label": members[0]["label"], "env_id": members[0]["env_id"],
-            "metric": members[0]["metric"], "threshold": threshold,
-            "return_at_threshold": return_at(members, threshold),
+            "label": first["label"], "env_id": first["env_id"], "task": first["task"],
+            "metric": first["metric"], "metric_unit": first["metric_unit"],
+            "threshold": threshold, "max_cost_of_transport": bound,
+            "goal": first.get("goal", f"{first['metric']} ≥ {threshold:g} "
+                                      f"{first['metric_unit']}"),
             "seeds": [run["seed"] for run in members],
             "final_metric": {"iqm": iqm, "ci95": [low, high],
                              **_median_range(list(finals))},
+            "final_cost_of_transport": _median_range(costs),
+            "goal_met": sum(bool(run["final"].get("goal_met",
+                                                  run["final"]["metric"] >= threshold))
+                            for run in members),
             "reached": sum(hit is not None for hit in hits),
             "steps_to_threshold": _median_range(
                 [hit["env_steps"] if hit else None for hit in hits]),
@@ -152,11 +197,17 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
                 [hit["wall_s"] if hit else None for hit in hits]),
             "env_steps_per_s": _median_range([run["env_steps_per_s"] for run in members]),
             "per_seed": [{"seed": run["seed"], "final": run["final"], "last": run.get("last"),
+                          "best_return": run.get("best_return"),
+                          "selected": (run.get("selection") or {}).get("selected"),
                           "steps_to_threshold": hit["env_steps"] if hit else None,
                           "wall_s_to_threshold": hit["wall_s"] if hit else None,
                           "env_steps_per_s": run["env_steps_per_s"]}
                          for run, hit in zip(members, hits, strict=True)],
         }
+        if first["metric_unit"] == "m" and bound is None:  # the forward task
+            summary[key]["return_at_threshold"] = return_at(members, threshold)
+        elif bound is None:  # a success rate
+            summary[key]["return_for_success"] = return_for_success(members, threshold)
     return summary
 
 
@@ -169,75 +220,83 @@ def iqm_per_point(scores: np.ndarray) -> np.ndarray:
 
 
 def plot_learning_curves(runs: list[dict[str, Any]], path: str | Path) -> Path:
-    """The metric's IQM over seeds with its 95 % CI band, against env steps and against
-    wall seconds, one line per group."""
+    """Per task (a row of panels), the metric's IQM over seeds with its 95 % CI band,
+    against env steps and against wall seconds, one line per group, the goal's threshold
+    dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from rliable import library as rly
 
-    groups = grouped(runs)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-    for ax, axis, label in ((axes[0], "env_steps", "env steps"),
-                            (axes[1], "wall_s", "wall time (s)")):
-        for key, members in groups.items():
-            grid = curve_grid(members, axis)
-            scores = curves_on(members, axis, grid)
-            with seeded_bootstrap() as random_state:
-                point, interval = rly.get_interval_estimates(
-                    {key: scores}, iqm_per_point, reps=BOOTSTRAP_REPS,
-                    random_state=random_state)
-            (line,) = ax.plot(grid, point[key], label=f"{key} ({len(members)} seeds)")
-            ax.fill_between(grid, interval[key][0], interval[key][1], alpha=0.2,
-                            color=line.get_color())
-        threshold = runs[0]["threshold"]
-        ax.axhline(threshold, color="k", ls="--", lw=0.8,
-                   label=f"threshold {threshold:g} {runs[0]['metric_unit']}")
-        ax.set_xlabel(label)
-        ax.set_ylabel(f"{runs[0]['metric']} ({runs[0]['metric_unit']}), IQM and 95 % CI")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    tasks = by_task(runs)
+    fig, axes = plt.subplots(len(tasks), 2, figsize=(12, 4.5 * len(tasks)), squeeze=False)
+    for row, (task, members_of_task) in zip(axes, tasks.items(), strict=True):
+        first = members_of_task[0]
+        for ax, axis, label in ((row[0], "env_steps", "env steps"),
+                                (row[1], "wall_s", "wall time (s)")):
+            for key, members in grouped(members_of_task).items():
+                grid = curve_grid(members, axis)
+                scores = curves_on(members, axis, grid)
+                with seeded_bootstrap() as random_state:
+                    point, interval = rly.get_interval_estimates(
+                        {key: scores}, iqm_per_point, reps=BOOTSTRAP_REPS,
+                        random_state=random_state)
+                (line,) = ax.plot(grid, point[key], label=f"{key} ({len(members)} seeds)")
+                ax.fill_between(grid, interval[key][0], interval[key][1], alpha=0.2,
+                                color=line.get_color())
+            ax.axhline(first["threshold"], color="k", ls="--", lw=0.8,
+                       label=f"goal {first['threshold']:g} {first['metric_unit']}")
+            ax.set_xlabel(label)
+            ax.set_ylabel(f"{first['metric']} ({first['metric_unit']}), IQM and 95 % CI")
+            ax.set_title(task, fontsize=10)
+            ax.grid(alpha=0.3)
+        row[0].legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
 def plot_performance_profile(runs: list[dict[str, Any]], path: str | Path) -> Path:
-    """Fraction of runs whose final metric exceeds τ, with 95 % CI bands (rliable)."""
+    """Per task (a panel), the fraction of runs whose final metric exceeds τ, with 95 % CI
+    bands (rliable)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from rliable import library as rly
     from rliable import plot_utils
 
-    finals = {key: [run["final"]["metric"] for run in members]
-              for key, members in grouped(runs).items()}
-    scores = {key: np.asarray(values, dtype=float).reshape(-1, 1)
-              for key, values in finals.items()}
-    top = max(max(values) for values in finals.values())
-    taus = np.linspace(min(0.0, min(min(v) for v in finals.values())), top * 1.05, 101)
-    with seeded_bootstrap():
-        profiles, cis = rly.create_performance_profile(scores, taus, reps=BOOTSTRAP_REPS)
-    from matplotlib.lines import Line2D
-
+    tasks = by_task(runs)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(7 * len(tasks), 4.5), squeeze=False)
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    colors = {key: palette[i % len(palette)] for i, key in enumerate(profiles)}
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
-                                         colors=colors,
-                                         xlabel=f"final {runs[0]['metric']} τ "
-                                                f"({runs[0]['metric_unit']})",
-                                         ylabel="fraction of runs above τ")
-    # one handle per setting (plot_performance_profiles draws a line and a band each)
-    ax.legend([Line2D([0], [0], color=colors[key]) for key in profiles], list(profiles),
-              fontsize=8)
+    for ax, (task, members_of_task) in zip(axes[0], tasks.items(), strict=True):
+        first = members_of_task[0]
+        finals = {key: [run["final"]["metric"] for run in members]
+                  for key, members in grouped(members_of_task).items()}
+        scores = {key: np.asarray(values, dtype=float).reshape(-1, 1)
+                  for key, values in finals.items()}
+        top = max(max(values) for values in finals.values())
+        low = min(0.0, min(min(v) for v in finals.values()))
+        taus = np.linspace(low, top * 1.05 if top > 0 else 1.0, 101)
+        with seeded_bootstrap():
+            profiles, cis = rly.create_performance_profile(scores, taus, reps=BOOTSTRAP_REPS)
+        colors = {key: palette[i % len(palette)] for i, key in enumerate(profiles)}
+        plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis,
+                                             ax=ax, colors=colors,
+                                             xlabel=f"final {first['metric']} τ "
+                                                    f"({first['metric_unit']})",
+                                             ylabel="fraction of runs above τ")
+        ax.set_title(task, fontsize=10)
+        # one handle per setting (plot_performance_profiles draws a line and a band each)
+        ax.legend([Line2D([0], [0], color=colors[key]) for key in profiles], list(profiles),
+                  fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
@@ -253,60 +312,136 @@ def _fmt_or_dash(value: float | None, digits: int = 0) -> str:
     return "-" if value is None else f"{value:,.{digits}f}"
 
 
-def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
-    """The benchmark's table: one row per setting × env, and the machine it ran on."""
-    envs = sorted({run["env_id"].split("/")[-1] for run in index["runs"]})
-    lines = [
-        f"# Multi-seed training benchmark (`duck-benchmark`): {', '.join(envs)}", "",
-        "| setting | env | seeds | final 30-s distance (m): IQM [95 % CI] | median (range) "
-        "| reached the threshold | env steps to it: median (range) | wall s to it: median "
-        "(range) | env steps/s: median (range) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for item in summary.values():
-        final = item["final_metric"]
-        lines.append(
-            f"| {item['label']} | {item['env_id'].split('/')[-1]} | {len(item['seeds'])} | "
-            f"{final['iqm']:.2f} [{final['ci95'][0]:.2f}, {final['ci95'][1]:.2f}] | "
-            f"{_fmt_range(final, 2)} | {item['reached']}/{len(item['seeds'])} | "
-            f"{_fmt_range(item['steps_to_threshold'])} | "
-            f"{_fmt_range(item['wall_s_to_threshold'], 1)} | "
-            f"{_fmt_range(item['env_steps_per_s'])} |")
-    lines += ["", "Per seed (the delivered gait, i.e. the best evaluation's policy, over the "
-              "seeded final episodes; `last`: the policy at the end of the budget):", "",
-              "| setting | seed | distance (m) | last (m) | depth change (m) | lateral drift (m) "
-              "| steps to threshold | wall s to threshold | env steps/s |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for item in summary.values():
+def _fmt_cell(value: float | None, digits: int = 2, signed: bool = False) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return f"{value:+.{digits}f}" if signed else f"{value:.{digits}f}"
+
+
+def _fmt_success(figures: dict[str, Any] | None) -> str:
+    if not figures:
+        return "-"
+    return f"{figures['successes']}/{figures['episodes']}"
+
+
+def _task_rows(items: list[dict[str, Any]]) -> list[str]:
+    """Per-seed rows of a task judged by its success test."""
+    lines = ["| setting | seed | gait: success | last policy | best-return policy "
+             "| gait's policy | electrical CoT (J/m) | steps to goal | wall s to goal "
+             "| env steps/s |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for item in items:
+        for run in item["per_seed"]:
+            lines.append(
+                f"| {item['label']} | {run['seed']} | {_fmt_success(run['final'])} | "
+                f"{_fmt_success(run['last'])} | {_fmt_success(run.get('best_return'))} | "
+                f"{run.get('selected') or 'best'} | "
+                f"{_fmt_cell(run['final'].get('cost_of_transport'))} | "
+                f"{_fmt_or_dash(run['steps_to_threshold'])} | "
+                f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
+                f"{_fmt_or_dash(run['env_steps_per_s'])} |")
+    return lines
+
+
+def _forward_rows(items: list[dict[str, Any]]) -> list[str]:
+    """Per-seed rows of the forward task (and the energy task)."""
+    lines = ["| setting | seed | distance (m) | last (m) | depth change (m) | lateral drift (m) "
+             "| electrical CoT (J/m) | steps to goal | wall s to goal | env steps/s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for item in items:
         for run in item["per_seed"]:
             final, last = run["final"], run.get("last") or {"metric": math.nan}
             lines.append(
                 f"| {item['label']} | {run['seed']} | {final['metric']:.2f} | "
                 f"{last['metric']:.2f} | {final['depth_change']:+.2f} | "
-                f"{final['lateral_drift']:+.2f} | {_fmt_or_dash(run['steps_to_threshold'])} | "
+                f"{final['lateral_drift']:+.2f} | "
+                f"{_fmt_cell(final.get('cost_of_transport'))} | "
+                f"{_fmt_or_dash(run['steps_to_threshold'])} | "
                 f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
                 f"{_fmt_or_dash(run['env_steps_per_s'])} |")
-    if index.get("baselines"):
-        lines += ["", "Open-loop baselines (no learning, no feedback), scored as the gaits are:",
-                  "", "| baseline | env | distance (m) | min (m) | depth change (m) "
-                  "| lateral drift (m) |", "|---|---|---|---|---|---|"]
-        for row in index["baselines"]:
+    return lines
+
+
+def _reference_rows(rows: list[dict[str, Any]]) -> list[str]:
+    forward = [row for row in rows if "distance_min" in row["final"]]
+    task = [row for row in rows if "successes" in row["final"]]
+    lines = []
+    if forward:
+        lines += ["", "Open-loop references (no learning, no feedback), scored as the gaits "
+                  "are:", "", "| reference | env | distance (m) | min (m) | depth change (m) "
+                  "| lateral drift (m) | electrical CoT (J/m) |",
+                  "|---|---|---|---|---|---|---|"]
+        for row in forward:
             final = row["final"]
             lines.append(
                 f"| {row['label']} | {row['env_id'].split('/')[-1]} | {final['metric']:.2f} | "
                 f"{final['distance_min']:.2f} | {final['depth_change']:+.2f} | "
-                f"{final['lateral_drift']:+.2f} |")
+                f"{final['lateral_drift']:+.2f} | "
+                f"{_fmt_cell(final.get('cost_of_transport'))} |")
+    if task:
+        lines += ["", "The task's scripted baseline, scored as the gaits are:", "",
+                  "| reference | env | success | electrical CoT (J/m) |", "|---|---|---|---|"]
+        for row in task:
+            lines.append(f"| {row['label']} | {row['env_id'].split('/')[-1]} | "
+                         f"{_fmt_success(row['final'])} | "
+                         f"{_fmt_cell(row['final'].get('cost_of_transport'))} |")
+    return lines
+
+
+def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
+    """The benchmark's tables, a section per task: one row per setting × env, then one
+    per seed, then the references on the task's envs; and what it ran on."""
+    lines = ["# Multi-seed training benchmark (`duck-benchmark`)", "",
+             "Each task's gaits are judged by its own goal. IQM: the mean of the middle "
+             "runs (of 5 seeds, the middle three), with a 95 % stratified-bootstrap CI "
+             "(rliable). *Gaits meeting the goal*: the delivered gait (the best evaluation's "
+             "policy, or the checkpoint a validation picked) over the seeded final episodes; "
+             "*reached it in training*: an in-training evaluation met it; steps and seconds "
+             "to the first such evaluation."]
+    items_by_task: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for item in summary.values():
+        items_by_task[item["task"]].append(item)
+    for task, items in items_by_task.items():
+        first = items[0]
+        unit = first["metric_unit"]
+        digits = 2
+        lines += ["", f"## {task}", "", f"Goal: {first['goal']}.", "",
+                  f"| setting | env | seeds | final {first['metric']} ({unit}): IQM [95 % CI] "
+                  "| median (range) | gaits meeting the goal | reached it in training "
+                  "| env steps to it: median (range) | wall s to it: median (range) "
+                  "| env steps/s: median (range) |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for item in items:
+            final = item["final_metric"]
+            seeds = len(item["seeds"])
+            lines.append(
+                f"| {item['label']} | {item['env_id'].split('/')[-1]} | {seeds} | "
+                f"{final['iqm']:.{digits}f} [{final['ci95'][0]:.{digits}f}, "
+                f"{final['ci95'][1]:.{digits}f}] | {_fmt_range(final, digits)} | "
+                f"{item['goal_met']}/{seeds} | {item['reached']}/{seeds} | "
+                f"{_fmt_range(item['steps_to_threshold'])} | "
+                f"{_fmt_range(item['wall_s_to_threshold'], 1)} | "
+                f"{_fmt_range(item['env_steps_per_s'])} |")
+        lines += ["", "Per seed:", ""]
+        judged = "successes" in first["per_seed"][0]["final"]
+        lines += _task_rows(items) if judged else _forward_rows(items)
+        envs = {item["env_id"] for item in items}
+        lines += _reference_rows([row for row in index.get("baselines", [])
+                                  if row["env_id"] in envs])
     machine, versions = index.get("machine", {}), index.get("versions", {})
+    cpus = sorted({str(run.get("cpu") or machine.get("cpu")) for run in index["runs"]})
+    dates = sorted(run["date"][:10] for run in index["runs"] if run.get("date"))
     thresholds = ", ".join(f"{env_id.split('/')[-1]} {threshold:.3f} m" for env_id, threshold
-                           in sorted({run["env_id"]: run["threshold"]
-                                      for run in index["runs"]}.items()))
-    lines += ["", f"Machine: {machine.get('cpu')}, {machine.get('available_cpus')} CPUs, "
-              f"torch threads per run {machine.get('torch_threads')}; "
+                           in sorted({run["env_id"]: run["threshold"] for run in index["runs"]
+                                      if run["metric_unit"] == "m"}.items()))
+    lines += ["", f"Machine: {', '.join(cpus)}, {machine.get('available_cpus')} CPUs, "
+              f"torch threads per run {machine.get('torch_threads')}"
+              + (f"; runs dated {dates[0]} to {dates[-1]} (older runs undated)" if dates
+                 else "") + "; "
               + ", ".join(f"{k} {v}" for k, v in versions.items()),
-              f"Threshold: 1.5 × the paper's drive at t0 = 1 s on each env's vehicle "
-              f"({thresholds}). "
-              "Wall seconds count from the start of learning (after imports and set-up), "
-              "evaluations included."]
+              f"Forward goal: 1.5 × the paper's drive at t0 = 1 s on each env's vehicle "
+              f"({thresholds}). Task goals: the training issue's bars. "
+              "Wall seconds count from the start of learning (after imports and set-up; a "
+              "clone before it is not counted), evaluations included."]
     return "\n".join(lines) + "\n"
 
 

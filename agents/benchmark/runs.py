@@ -1,253 +1,189 @@
 """Run a multi-seed training benchmark: every setting × env × seed as one duck-train run,
 its evaluations written as raw CSVs.
 
-Each run trains with :func:`agents.training.sb3.train` (no end-of-run comparison), then its
-best policy is scored over the usual seeded episodes (seeds 0-9, as ``duck-train``'s own
-comparison): the 30-s distance (m), the hull's depth change (m, up positive) and lateral
-drift (m) over the episode. The folder gets ``runs.json`` (what ran, on what machine, with
-which package versions and threads; per run its figures and throughput) and
-``raw/<run>.csv`` (``env_steps, wall_s, return, metric``: one row per evaluation during
-training; the metric is the 30-s distance). The best policy is the run's delivered gait
-(``final`` in ``runs.json``); its last policy is scored too (``last``).
+Each run trains with :func:`agents.training.sb3.train` (no end-of-run comparison), from
+scratch or from the start its setting names (a clone of the task's baseline, another
+setting's gait of the same seed). Its gait (the best evaluation's policy, or the
+checkpoint a validation picks where the setting says so) is then scored over seeded
+episodes (:mod:`agents.benchmark.scoring`): on the forward task the 30-s distance, depth
+change, lateral drift and electrical cost of transport over 10 episodes (seeds 0-9, as
+``duck-train``'s own comparison); on a task with its own success test the fraction of 20
+episodes that pass it. The folder gets ``runs.json`` (what ran, on what machine, with
+which package versions and threads; per run its goal, figures and throughput) and
+``raw/<run>.csv`` (``env_steps, wall_s, return, metric, cost_of_transport``: one row per
+evaluation during training; the metric is the 30-s distance, or the success rate).
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
-import platform
 import shutil
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
-from importlib import metadata
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import duck_env
+from agents.benchmark.provenance import cpu_model, machine, versions
+from agents.benchmark.scoring import figures_of, score_baselines
+from agents.benchmark.settings import SETTINGS, Setting, goal_of, task_name
 from agents.evaluation.tasks import judged_by_task
 from agents.training.config import resolve_config
 from agents.training.run_files import EVAL_LOG
 from agents.training.sb3 import train
-from duck_env.simulation.cpus import available_cpus
-
-# 1.5 × the paper's faster drive (t0 = 1 s: 5.75 m in 30 s, README), the gait criterion
-PAPER_DRIVE_DISTANCE = 5.75  # m
-THRESHOLD = 1.5 * PAPER_DRIVE_DISTANCE  # 8.625 m
-# the paper's drive at t0 = 1 s on each env version's vehicle (m in 30 s): v0's swims
-# 1.245 m (docs/v0.md, duck-evaluate --env-id duck_env/DuckSwim-v0)
-PAPER_DRIVE_DISTANCES = {0: 1.245, 1: PAPER_DRIVE_DISTANCE}
+from agents.training.settings import build_env_kwargs
 
 
-def threshold_of(env_id: str) -> float:
-    """The gait criterion on ``env_id`` (m in 30 s): 1.5 × the paper's drive at t0 = 1 s
-    on that env's vehicle (its version's: v0's is not v1's)."""
-    return 1.5 * PAPER_DRIVE_DISTANCES[duck_env.version_of(env_id).number]
+def write_raw_csv(eval_log: Path, path: Path, metric: str = "mean_distance") -> int:
+    """``eval_log.csv`` of a run as the benchmark's raw rows, the log's ``metric`` column
+    as the metric (NaN where an older log lacks it); returns their count."""
+    from agents.training.run_files import read_eval_log
 
-
-@dataclass(frozen=True)
-class Setting:
-    """One trained configuration: a label, the algorithm, its preset and any ``a.b=v``
-    assignments (as ``duck-train --set``)."""
-
-    label: str
-    algo: str = "ppo"
-    preset: str | None = None
-    assignments: tuple[str, ...] = field(default_factory=tuple)
-
-
-OFF_POLICY_BUDGET = ("stop.wall_s=150", "eval.freq=5000")
-
-SETTINGS: dict[str, Setting] = {
-    "ppo-fast": Setting("PPO fast", "ppo", "fast"),
-    # the zoo's settings are timed to the threshold only: they need 1 M steps to finish
-    # (at most 450k steps: the slowest of five seeds needed 420k)
-    "ppo-zoo": Setting("PPO zoo (to the threshold)", "ppo", "zoo",
-                       (f"stop.distance={THRESHOLD}", "total_timesteps=450000")),
-    # off-policy: one gradient step per vector step is out of reach of PPO's step budget
-    # here, so each gets the same wall-time budget (evaluated often enough to stop near it)
-    "sac": Setting("SAC (zoo MuJoCo settings, 150 s)", "sac", None, OFF_POLICY_BUDGET),
-    "td3": Setting("TD3 (zoo MuJoCo settings, 150 s)", "td3", None, OFF_POLICY_BUDGET),
-}
-
-
-# The open-loop references of the forward task: the paper's drive, the bang-bang strokes
-# and the best stroke CMA-ES found (scripts/search_stroke.py; committed)
-CMA_STROKE = Path(__file__).resolve().parents[1] / "pretrained" / "cma_stroke_duckswim_v1"
-
-
-def baselines() -> dict[str, tuple[str, Callable[[Any], Any] | Path]]:
-    """name -> (label, policy folder or builder) of the forward task's open-loop strokes."""
-    from agents.evaluation.limits import HarshDrive
-    from agents.policies.sinusoidal import SinusoidalPolicy
-
-    found = {"cma-stroke": ("CMA-ES open-loop stroke (Fourier, 3 harmonics per foot)",
-                            CMA_STROKE)} if CMA_STROKE.exists() else {}
-    return {
-        "paper-t0-1": ("paper's drive, t0 = 1 s", lambda env: SinusoidalPolicy(env, period_s=1.0)),
-        "paper-t0-2": ("paper's drive, t0 = 2 s", lambda env: SinusoidalPolicy(env, period_s=2.0)),
-        "bang-bang": ("bang-bang (±1, switching every 0.1 s)",
-                      lambda env: HarshDrive("bang_bang", env.unwrapped.dt)),
-        "bang-bang-antiphase": ("bang-bang, feet in antiphase",
-                                lambda env: HarshDrive("bang_bang_antiphase", env.unwrapped.dt)),
-        **found,
-    }
-
-
-def score_baselines(env_ids: list[str], episodes: int = 10,
-                    scored: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
-    """The open-loop strokes scored as the runs' gaits are, on the forward-task envs; rows
-    already in ``scored`` (a previous call's, by name) are kept, not scored again."""
-    kept = {row["name"]: row for row in scored or []}
-    rows = []
-    for env_id in env_ids:
-        if judged_by_task(duck_env.task_of(env_id)):
-            continue  # the strokes swim straight on; such tasks name their own baselines
-        for name, (label, policy) in baselines().items():
-            if isinstance(policy, Path) and searched_env(policy) != env_id:
-                continue  # a searched stroke is scored on the env it was searched on
-            row_name = f"{name}_{env_id.split('/')[-1]}"
-            rows.append(kept.get(row_name) or {
-                "name": row_name, "baseline": name, "label": label, "env_id": env_id,
-                "final": gait_figures(env_id, policy, {}, episodes)})
-    return rows
-
-
-def searched_env(folder: Path) -> str:
-    """The env an open-loop stroke folder was searched on (its stroke.json's record)."""
-    search = json.loads((folder / "stroke.json").read_text()).get("info", {}).get("search", {})
-    return search.get("env_id", duck_env.ENV_ID)
-
-
-def versions() -> dict[str, str]:
-    """Versions of the packages a result depends on."""
-    out = {"python": platform.python_version()}
-    for name in ("duck_env", "mujoco", "gymnasium", "stable_baselines3", "torch", "numpy"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
-def machine(torch_threads: int) -> dict[str, Any]:
-    """The CPU and the thread counts the runs used."""
-    model = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": model, "cpus": os.cpu_count(), "available_cpus": available_cpus(),
-            "torch_threads": torch_threads, "platform": platform.platform(),
-            "kernel_threads": "min(available CPUs, n_envs) (the native vector env's default)"}
-
-
-def gait_figures(env_id: str, policy: Path | Callable[[Any], Any], env_kwargs: dict[str, Any],
-                 episodes: int = 10) -> dict[str, float]:
-    """Mean over ``episodes`` seeded episodes (seeds 0, 1, ...) of the policy's 30-s
-    distance (m), the hull's depth change (m, z end - start, up positive) and lateral
-    drift (m, y end - start). ``policy``: a policy folder (``agents.load_policy``) or a
-    function of the env that builds one (a baseline)."""
-    import gymnasium as gym
-
-    from agents.evaluation.rollouts import rollout
-    from agents.policies.loading import load_policy
-    from agents.training.settings import build_env_kwargs
-
-    env = gym.make(env_id, **build_env_kwargs(env_kwargs, single=True))
-    policy = policy(env) if callable(policy) else load_policy(policy, env)
-    start = env.unwrapped.init_qpos[:3]  # the hull's reset position (m): no reset noise
-    distance, depth, drift = [], [], []
-    for seed in range(episodes):
-        summary, _ = rollout(env, policy, seed=seed)
-        end = env.unwrapped.data.qpos[:3]  # the hull's free joint after the last step
-        distance.append(summary.distance)
-        depth.append(float(end[2] - start[2]))
-        drift.append(float(end[1] - start[1]))
-    env.close()
-    return {"metric": float(np.mean(distance)), "distance_min": float(np.min(distance)),
-            "depth_change": float(np.mean(depth)), "lateral_drift": float(np.mean(drift)),
-            "episodes": episodes}
-
-
-def write_raw_csv(eval_log: Path, path: Path) -> int:
-    """``eval_log.csv`` of a run as the benchmark's raw rows; returns their count."""
-    with open(eval_log, newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    log = read_eval_log(eval_log)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["env_steps", "wall_s", "return", "metric"])
-        for row in rows:
-            writer.writerow([row["timesteps"], row["wall_s"], row["mean_return"],
-                             row["mean_distance"]])
-    return len(rows)
+        writer.writerow(["env_steps", "wall_s", "return", "metric", "cost_of_transport"])
+        for row in zip(log["timesteps"].astype(int), log["wall_s"], log["mean_return"],
+                       log[metric], log["cost_of_transport"], strict=True):
+            writer.writerow(row)
+    return len(log["timesteps"])
 
 
-def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out: str | Path,
-                  *, assignments: list[str] | None = None,
-                  final_episodes: int = 10) -> dict[str, Any]:
-    """Train every setting × env × seed in ``out`` (each run in ``out/runs/<name>``) and
-    write ``out/runs.json`` and ``out/raw/<name>.csv``; ``assignments`` (``a.b=v``) apply
-    to every run after the setting's own; then score the open-loop baselines
-    (:func:`score_baselines`). Runs and baselines already in ``runs.json`` are kept, not
-    re-run, so a killed benchmark continues where it stopped."""
-    from tqdm import tqdm
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def cases(settings: list[str], env_ids: list[str], seeds: list[int]) -> list[tuple[str, str, int]]:
+    """(setting, env, seed) of every run, a setting's own env in place of ``env_ids``; a
+    setting that starts from another's gait comes after it. ``ValueError`` for an unknown
+    setting or a start that is not among ``settings``."""
     for name in settings:
         if name not in SETTINGS:
             raise ValueError(f"setting {name!r} is not one of {sorted(SETTINGS)}")
+        start = SETTINGS[name].start
+        if start not in (None, "clone") and start not in settings:
+            raise ValueError(f"setting {name!r} starts from {start!r}'s gaits: add "
+                             f"{start!r} to the settings (its runs already in --out are kept)")
+    order = sorted(settings, key=lambda name: SETTINGS[name].start in settings)
+    return [(name, env_id, seed) for name in order
+            for env_id in ([SETTINGS[name].env_id] if SETTINGS[name].env_id else env_ids)
+            for seed in seeds]
+
+
+def run_name(setting_name: str, env_id: str, seed: int) -> str:
+    return f"{setting_name}_{env_id.split('/')[-1]}_seed{seed}"
+
+
+def starting_policy(setting: Setting, env_id: str, seed: int, out: Path,
+                    assignments: list[str], index: dict[str, Any],
+                    clone_steps: int | None = None) -> Path | None:
+    """Where a run of ``setting`` starts: None (from scratch), a fresh clone of the task's
+    baseline (``out/clones/<run>``, fitted on ``clone_steps`` baseline steps, default
+    :data:`~agents.benchmark.task_gaits.CLONE_STEPS`) or the gait of ``setting.start``'s
+    run of the same seed in ``index``."""
+    from agents.benchmark.task_gaits import CLONE_STEPS, clone_baseline
+
+    if setting.start is None:
+        return None
+    if setting.start == "clone":
+        clone_dir = out / "clones" / run_name("clone", env_id, seed)
+        if clone_dir.exists():
+            shutil.rmtree(clone_dir)
+        return clone_baseline(env_id, seed, clone_dir, assignments, setting.preset,
+                              steps=clone_steps or CLONE_STEPS)
+    source = next((run for run in index["runs"] if run["setting"] == setting.start
+                   and run["seed"] == seed), None)
+    if source is None:
+        raise ValueError(f"no {setting.start!r} run of seed {seed} to start from")
+    return out / source["gait"]
+
+
+def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out: str | Path,
+                  *, assignments: list[str] | None = None, final_episodes: int = 10,
+                  clone_steps: int | None = None,
+                  select_episodes: int | None = None) -> dict[str, Any]:
+    """Train every setting × env × seed in ``out`` (each run in ``out/runs/<name>``) and
+    write ``out/runs.json`` and ``out/raw/<name>.csv``; ``assignments`` (``a.b=v``) apply
+    to every run after the setting's own; gaits are scored over ``final_episodes`` seeded
+    episodes (twice as many on a task with its own success test); ``clone_steps`` and
+    ``select_episodes`` replace the settings' own (a tiny test's); then the references
+    (:func:`~agents.benchmark.scoring.score_baselines`). Runs and baselines already in
+    ``runs.json`` are kept, not re-run, so a killed benchmark continues where it
+    stopped."""
+    from tqdm import tqdm
+
+    from agents.benchmark.task_gaits import select_by_validation
+
+    out = Path(out)
+    todo = cases(settings, env_ids, seeds)
+    out.mkdir(parents=True, exist_ok=True)
     index_path = out / "runs.json"
     index = (json.loads(index_path.read_text()) if index_path.exists()
              else {"created": time.strftime("%Y-%m-%dT%H:%M:%S"), "runs": []})
     threads = resolve_config("ppo")["torch_threads"]
     index.update({"versions": versions(), "machine": machine(threads)})
-    index.pop("threshold", None)  # each run carries its env's own (threshold_of)
+    index.pop("threshold", None)  # each run carries its own goal
     done = {run["name"] for run in index["runs"]}
-    cases = [(s, e, k) for s in settings for e in env_ids for k in seeds]
-    for setting_name, env_id, seed in tqdm(cases, desc="benchmark runs", unit="run"):
+    for setting_name, env_id, seed in tqdm(todo, desc="benchmark runs", unit="run"):
         setting = SETTINGS[setting_name]
-        name = f"{setting_name}_{env_id.split('/')[-1]}_seed{seed}"
+        name = run_name(setting_name, env_id, seed)
         if name in done:
             continue
-        config = resolve_config(setting.algo, overrides={"env_id": env_id, "seed": seed},
-                                assignments=[*setting.assignments, *(assignments or [])],
-                                preset=setting.preset)
+        goal = setting.goal or goal_of(env_id)
+        run_assignments = [*setting.assignments, *(assignments or [])]
         run_dir = out / "runs" / name
         if run_dir.exists():  # a run killed before it was indexed: start it again
             shutil.rmtree(run_dir)
         started = time.time()
+        start = starting_policy(setting, env_id, seed, out, run_assignments, index,
+                                clone_steps)
+        start_wall = time.time() - started
+        overrides = {"env_id": env_id, "seed": seed,
+                     **({"init_from": str(start)} if start is not None else {})}
+        config = resolve_config(setting.algo, overrides=overrides,
+                                assignments=run_assignments, preset=setting.preset)
         summary = train(config, run_dir, progress_bar=False, final_eval=False)
         process_wall = time.time() - started
+        judged = judged_by_task(duck_env.task_of(env_id))
         raw = Path("raw") / f"{name}.csv"
-        write_raw_csv(run_dir / EVAL_LOG, out / raw)
-        index["runs"].append({
+        write_raw_csv(run_dir / EVAL_LOG, out / raw,
+                      metric="success_rate" if judged else "mean_distance")
+        figures, episodes = figures_of(env_id), final_episodes * (2 if judged else 1)
+        gait, selection = run_dir / "best", None
+        if setting.select_episodes:
+            selection = select_by_validation(run_dir, env_id,
+                                             select_episodes or setting.select_episodes,
+                                             build_env_kwargs(config["env_kwargs"],
+                                                              single=True))
+            gait = run_dir / "selected"
+        final = figures(env_id, gait, config["env_kwargs"], episodes)
+        record = {
             "name": name, "setting": setting_name, "label": setting.label,
+            "task": task_name(setting, env_id),
             "algo": setting.algo, "preset": config.get("preset"), "env_id": env_id,
             "seed": seed, "setting_assignments": list(setting.assignments),
             "assignments": list(assignments or []),
-            "metric": "30-s distance", "metric_unit": "m", "threshold": threshold_of(env_id),
+            "metric": goal.metric, "metric_unit": goal.unit, "threshold": goal.at_least,
+            "max_cost_of_transport": goal.max_cost_of_transport, "goal": goal.describe(),
             "raw_csv": str(raw), "env_steps": summary["num_timesteps"],
             "train_wall_s": summary["wall_s_this_session"],
-            "run_wall_s": round(process_wall, 1),
+            "start_wall_s": round(start_wall, 1), "run_wall_s": round(process_wall, 1),
             "env_steps_per_s": summary["fps_this_session"],
-            # the run's delivered gait (its best evaluation) and its last policy
-            "final": gait_figures(env_id, run_dir / "best", config["env_kwargs"],
-                                  final_episodes),
-            "last": gait_figures(env_id, run_dir / "final", config["env_kwargs"],
-                                 final_episodes),
+            "started_from": None if start is None else str(start),
+            "cpu": cpu_model(), "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            # the run's delivered gait, and its last policy
+            "gait": str(gait.relative_to(out)),
+            "final": {**final, "goal_met": goal.met(final["metric"],
+                                                    final["cost_of_transport"])},
+            "last": figures(env_id, run_dir / "final", config["env_kwargs"], episodes),
             "setting_detail": asdict(setting),
-        })
+        }
+        if selection is not None:
+            record["selection"] = selection
+            record["best_return"] = figures(env_id, run_dir / "best", config["env_kwargs"],
+                                            episodes)
+        index["runs"].append(record)
         index_path.write_text(json.dumps(index, indent=1))
-    # as the runs: baselines already scored in runs.json are kept
-    index["baselines"] = score_baselines(env_ids, final_episodes, index.get("baselines"))
+    # as the runs: references already scored in runs.json are kept
+    envs = list(dict.fromkeys(env_id for _, env_id, _ in todo))
+    index["baselines"] = score_baselines(envs, final_episodes, index.get("baselines"))
     index_path.write_text(json.dumps(index, indent=1))
     return index

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 import duck_env
-from agents.benchmark.runs import machine, versions
+from agents.benchmark.provenance import machine, versions
 from agents.evaluation.tasks import compare, judged_by_task
 from agents.training.config import resolve_config
 from agents.training.settings import build_env_kwargs
@@ -94,8 +94,29 @@ def select_by_validation(run_dir: Path, env_id: str, episodes: int,
                                strict=True):
             if found is not None:
                 shutil.copy2(found, selected / name)
+        _write_safe_files(selected)
     return {"episodes": episodes, "first_seed": VALIDATION_SEED,
             "selected": winner["policy"], "scores": scores}
+
+
+def _write_safe_files(folder: Path) -> None:
+    """The safe-format files of the checkpoint copied into ``folder`` (as ``duck-train``
+    writes them beside best/ and final/), so a run can start from it (``init_from``, which
+    reads them to widen a policy's inputs) and ``load_policy`` reads it without
+    unpickling. The pickles read here are the run's own, just written."""
+    import pickle
+
+    from agents.policies.safe_policy import save_safe
+    from agents.training.run_files import CONFIG_FILE, MODEL_FILE, VECNORM_FILE, read_config
+    from agents.training.sb3 import algo_class
+
+    algo = read_config(folder / CONFIG_FILE)["algo"]
+    model = algo_class(algo).load(folder / MODEL_FILE, device="cpu")
+    vecnorm = None
+    if (folder / VECNORM_FILE).exists():
+        with open(folder / VECNORM_FILE, "rb") as handle:
+            vecnorm = pickle.load(handle)  # noqa: S301 - the run's own statistics
+    save_safe(model, vecnorm, folder)
 
 
 def chain_config(env_id: str, seed: int, clone_dir: Path,
@@ -108,6 +129,23 @@ def chain_config(env_id: str, seed: int, clone_dir: Path,
     return resolve_config("ppo", overrides={
         "env_id": env_id, "seed": seed, "init_from": str(clone_dir),
         "eval": {"episodes": EVAL_EPISODES}}, assignments=assignments, preset=preset)
+
+
+def clone_baseline(env_id: str, seed: int, clone_dir: Path,
+                   assignments: list[str] | None = None, preset: str | None = None,
+                   steps: int = CLONE_STEPS, epochs: int = CLONE_EPOCHS) -> Path:
+    """Fit a PPO policy to ``env_id``'s scripted baseline in ``clone_dir``
+    (:func:`agents.training.cloning.clone`: ``steps`` baseline steps, ``epochs`` epochs),
+    its value targets at the discount of the PPO run it starts (``preset`` and
+    ``assignments``; their ``env_kwargs.`` entries shape the clone's env too)."""
+    from agents.training.cloning import clone, clone_config
+
+    gamma = resolve_config("ppo", overrides={"env_id": env_id}, assignments=assignments,
+                           preset=preset)["hyperparams"]["gamma"]
+    clone(env_id, clone_dir, steps=steps, epochs=epochs, gamma=gamma, seed=seed,
+          config=clone_config(env_id, seed, gamma, [
+              a for a in assignments or [] if a.startswith("env_kwargs.")]))
+    return clone_dir
 
 
 def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
@@ -130,7 +168,6 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
     gets its selection added. Seeds already in ``runs.json`` are kept."""
     from tqdm import tqdm
 
-    from agents.training.cloning import clone, clone_config
     from agents.training.sb3 import train
 
     if not judged_by_task(duck_env.task_of(env_id)):
@@ -167,12 +204,8 @@ def run_task_gaits(env_id: str, seeds: list[int], out: str | Path, *,
         if start_from is not None:
             clone_dir = Path(start_from) / "runs" / f"seed{seed}" / "best"
         else:
-            # the clone's value targets use the PPO run's discount
-            gamma = resolve_config("ppo", overrides={"env_id": env_id}, assignments=assignments,
-                                   preset=preset)["hyperparams"]["gamma"]
-            clone(env_id, clone_dir, steps=clone_steps, epochs=clone_epochs, gamma=gamma,
-                  seed=seed, config=clone_config(env_id, seed, gamma, [
-                      a for a in assignments or [] if a.startswith("env_kwargs.")]))
+            clone_baseline(env_id, seed, clone_dir, assignments, preset, clone_steps,
+                           clone_epochs)
         clone_wall = time.time() - started
         config = chain_config(env_id, seed, clone_dir, assignments, preset)
         summary = train(config, run_dir, progress_bar=False, final_eval=False)

@@ -21,7 +21,7 @@ import duck_env
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from agents.benchmark.runs import SETTINGS
+    from agents.benchmark.settings import SETTINGS
 
     parser = argparse.ArgumentParser(prog="duck-benchmark", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -35,6 +35,12 @@ def build_parser() -> argparse.ArgumentParser:
                              "total_timesteps=8192; repeatable")
     parser.add_argument("--final-episodes", type=int, default=10,
                         help="seeded episodes scoring each run's gait (default 10)")
+    parser.add_argument("--clone-steps", type=int, default=None,
+                        help="baseline steps a task run's clone is fitted on (default "
+                             "100,000)")
+    parser.add_argument("--select-episodes", type=int, default=None,
+                        help="validation episodes choosing a task run's gait (default: "
+                             "the setting's, 20)")
     parser.add_argument("--aggregate-only", action="store_true",
                         help="only redo summary and plots from the folder's runs")
     return parser
@@ -45,11 +51,15 @@ def main(argv: list[str] | None = None) -> None:
     from agents.benchmark.aggregate import aggregate
     from agents.benchmark.runs import run_benchmark
 
-    if args.final_episodes < 1:
-        raise SystemExit(f"--final-episodes must be >= 1, got {args.final_episodes}")
+    for flag, value in (("--final-episodes", args.final_episodes),
+                        ("--clone-steps", args.clone_steps),
+                        ("--select-episodes", args.select_episodes)):
+        if value is not None and value < 1:
+            raise SystemExit(f"{flag} must be >= 1, got {value}")
     if not args.aggregate_only:
         run_benchmark(args.settings, args.env_ids, args.seeds, args.out,
-                      assignments=args.set, final_episodes=args.final_episodes)
+                      assignments=args.set, final_episodes=args.final_episodes,
+                      clone_steps=args.clone_steps, select_episodes=args.select_episodes)
     aggregate(args.out)
     print(open(f"{args.out}/summary.md").read())
 

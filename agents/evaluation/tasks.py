@@ -60,6 +60,18 @@ def forward_env_ids() -> list[str]:
             if not judged_by_task(duck_env.task_of(env_id))]
 
 
+def judge(task: Task, times: list[float], series: dict[str, list[Any]], path: np.ndarray,
+          *, terminated: bool, diverged: bool) -> dict[str, float]:
+    """The task's figures of one finished episode (its :meth:`~duck_env.tasks.Task.
+    episode_metrics`, ``"success"`` among them) from its steps: the clock after each step
+    (s), each of the task's ``episode_info`` entries step by step, the hull's horizontal
+    path (m), whether the last step terminated it and whether it diverged."""
+    record = EpisodeRecord(time=np.asarray(times),
+                           info={key: np.asarray(values) for key, values in series.items()},
+                           path=np.asarray(path), terminated=terminated, diverged=diverged)
+    return dict(task.episode_metrics(record))
+
+
 def task_rollout(env: gym.Env, policy: Any, seed: int) -> tuple[TaskRun, np.ndarray]:
     """One episode of ``policy`` (SB3-style ``predict``) on a task env; also returns the
     hull's horizontal path (steps + 1, 2) (m)."""
@@ -89,10 +101,8 @@ def task_rollout(env: gym.Env, policy: Any, seed: int) -> tuple[TaskRun, np.ndar
             values.append(info[key])
     path_xy = np.asarray(path)
     length = float(np.hypot(*np.diff(path_xy, axis=0).T).sum())
-    record = EpisodeRecord(time=np.asarray(times),
-                           info={key: np.asarray(values) for key, values in series.items()},
-                           path=path_xy, terminated=bool(terminated), diverged=diverged)
-    figures = dict(task.episode_metrics(record))
+    figures = judge(task, times, series, path_xy, terminated=bool(terminated),
+                    diverged=diverged)
     run = TaskRun(success=bool(figures.pop("success")), path_length=length,
                   displacement=float(np.hypot(*(path_xy[-1] - path_xy[0]))),
                   electrical_energy=energy,

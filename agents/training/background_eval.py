@@ -27,7 +27,7 @@ from typing import Any
 import cloudpickle
 import numpy as np
 
-from agents.training.callbacks import DistanceEvalCallback, EvalEpisodes
+from agents.training.callbacks import DistanceEvalCallback, EvalEpisodes, judging_task
 
 Snapshot = tuple[int, dict[str, Any], Any]  # env steps, policy state_dict, obs statistics
 
@@ -37,7 +37,7 @@ def _evaluate(model: Any, env: Any, episodes: int) -> tuple[list, list, EvalEpis
     returns, lengths and the episodes' figures (distances, energies, successes)."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    figures = EvalEpisodes()
+    figures = EvalEpisodes(judging_task(env))
     rewards, lengths = evaluate_policy(model, env, n_eval_episodes=episodes,
                                        deterministic=True, return_episode_rewards=True,
                                        warn=False, callback=figures)
@@ -213,7 +213,7 @@ class BackgroundDistanceEval(DistanceEvalCallback):
         """Record an evaluation as SB3's ``EvalCallback._on_step`` does after its
         episodes, for the snapshot's env steps; returns whether training goes on."""
         timesteps, rewards, lengths, episodes = result
-        distances, successes = episodes.distances, episodes.successes
+        successes = episodes.successes
         self._record(episodes)
         if self.log_path is not None:
             self.evaluations_timesteps.append(timesteps)
@@ -234,7 +234,7 @@ class BackgroundDistanceEval(DistanceEvalCallback):
             self.logger.record("eval/success_rate", float(np.mean(successes)))
         self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
         self.logger.dump(self.num_timesteps)
-        self._log_row(timesteps, rewards, distances)
+        self._log_row(timesteps, rewards, episodes)
         keep_going = True
         if mean_reward > self.best_mean_reward:
             self.best_mean_reward = mean_reward

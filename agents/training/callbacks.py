@@ -35,20 +35,36 @@ class SavePolicyDir(BaseCallback):
         return True
 
 
+def judging_task(venv: Any) -> Any:
+    """The task of an evaluation VecEnv if it has a success test of its own (DuckHeading,
+    DuckWaypoint: :func:`agents.evaluation.tasks.judged_by_task`), else None."""
+    from agents.evaluation.tasks import judged_by_task
+
+    try:
+        task = venv.get_attr("task", indices=[0])[0]
+    except AttributeError:  # not a duck_env env
+        return None
+    return task if judged_by_task(task) else None
+
+
 class EvalEpisodes:
     """Per-episode figures of an SB3 ``evaluate_policy`` run, gathered by its per-step
     ``callback``: the 30-s distance (m; the hull starts at x = 0, the final step's info
     holds its end position), the servos' electrical energy (J: positive power only, as
     the reward counts it; NaN where the env reports no electrical power), the episode's
-    duration (s) and any ``is_success`` flags."""
+    duration (s) and its success: the ``task``'s own test where one is given
+    (:func:`judging_task`; the episode judged as :func:`agents.evaluation.tasks.
+    task_rollout` judges it, from the same step infos), else any ``is_success`` flag."""
 
-    def __init__(self):
+    def __init__(self, task: Any = None):
+        self.task = task
         self.distances: list[float] = []
         self.energies: list[float] = []
         self.durations: list[float] = []
         self.successes: list[Any] = []
         self._energy: dict[int, float] = {}  # per env index, of the episode under way
         self._time: dict[int, float] = {}
+        self._steps: dict[int, list[dict[str, Any]]] = {}  # the task's entries, per step
 
     def __call__(self, locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
         i, info = locals_["i"], locals_["info"]
@@ -57,25 +73,58 @@ class EvalEpisodes:
         drawn = math.nan if power is None else float(np.maximum(power, 0.0).sum())
         self._energy[i] = self._energy.get(i, 0.0) + drawn * (now - self._time.get(i, 0.0))
         self._time[i] = now
+        if self.task is not None:
+            self._steps.setdefault(i, []).append(
+                {key: info[key] for key in ("time", "x_position", "y_position", "diverged",
+                                            *self.task.episode_info)})
         if locals_["done"]:
             self.distances.append(float(info["x_position"]))
             self.energies.append(self._energy.pop(i))
             self.durations.append(self._time.pop(i))
-            if info.get("is_success") is not None:
+            if self.task is not None:
+                self.successes.append(self._judge(self._steps.pop(i), info))
+            elif info.get("is_success") is not None:
                 self.successes.append(info["is_success"])
+
+    def _judge(self, steps: list[dict[str, Any]], last: dict[str, Any]) -> bool:
+        from agents.evaluation.tasks import judge
+
+        # the path starts at the first step's end: a step's info has no reset position
+        # (no task's test reads the path)
+        figures = judge(self.task, [step["time"] for step in steps],
+                        {key: [step[key] for step in steps] for key in self.task.episode_info},
+                        np.array([(step["x_position"], step["y_position"]) for step in steps]),
+                        terminated=not last.get("TimeLimit.truncated", False),
+                        diverged=any(bool(step["diverged"]) for step in steps))
+        return bool(figures["success"])
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of episodes that succeeded; NaN where nothing judged them."""
+        return float(np.mean(self.successes)) if self.successes else math.nan
+
+    @property
+    def cost_of_transport(self) -> float:
+        """Electrical energy over distance of all the episodes together (J/m); NaN where
+        the env reports no power or the vehicles did not move forward."""
+        energy, distance = float(np.sum(self.energies)), float(np.sum(self.distances))
+        return energy / distance if np.isfinite(energy) and distance > 0 else math.nan
 
 
 class DistanceEvalCallback(EvalCallback):
-    """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m) and,
-    where the env reports the servos' power, their electrical cost of transport
-    (``eval/electrical_cost_of_transport``, J/m), appends every evaluation to
-    ``<run>/eval_log.csv`` and, when the output is not a terminal (a log file, CI), prints
-    one line per evaluation, since the progress bar shows nothing there."""
+    """EvalCallback that also logs the episodes' distance (``eval/distance_30s``, m),
+    where the env reports the servos' power their electrical cost of transport
+    (``eval/electrical_cost_of_transport``, J/m) and, on a task with a success test of
+    its own, the fraction of episodes it passes (``eval/success_rate``); appends every
+    evaluation to ``<run>/eval_log.csv`` and, when the output is not a terminal (a log
+    file, CI), prints one line per evaluation, since the progress bar shows nothing
+    there."""
 
     def __init__(self, *args, csv_path: Path, t0: float, **kwargs):
         super().__init__(*args, **kwargs)
         self.csv_path, self.t0 = Path(csv_path), t0
-        self._episodes = EvalEpisodes()
+        self.task = judging_task(self.eval_env)  # None: the episodes are judged by distance
+        self._episodes = EvalEpisodes(self.task)
         self.last_mean_distance: float | None = None  # m, of the newest evaluation
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
@@ -93,13 +142,14 @@ class DistanceEvalCallback(EvalCallback):
                                    else None)
         if self.last_mean_distance is not None:
             self.logger.record("eval/distance_30s", self.last_mean_distance)
-            energy, distance = np.sum(episodes.energies), np.sum(episodes.distances)
-            if np.isfinite(energy) and distance > 0:
+            if math.isfinite(episodes.cost_of_transport):
                 self.logger.record("eval/electrical_cost_of_transport",
-                                   float(energy / distance))
+                                   episodes.cost_of_transport)
+        if self.task is not None and episodes.successes:
+            self.logger.record("eval/success_rate", episodes.success_rate)
 
     def _on_step(self) -> bool:
-        self._episodes = EvalEpisodes()
+        self._episodes = EvalEpisodes(self.task)
         # The parent evaluates self.model: in its place, the same model with a lean
         # deterministic predict (the same actions; agents.policies.mean_action)
         model, self.model = self.model, MeanActionModel(self.model)
@@ -110,25 +160,29 @@ class DistanceEvalCallback(EvalCallback):
         if self._episodes.distances:
             returns = self.evaluations_results[-1] if self.evaluations_results else [
                 self.last_mean_reward]
-            self._log_row(self.num_timesteps, returns, self._episodes.distances)
+            self._log_row(self.num_timesteps, returns, self._episodes)
         return keep_going
 
-    def _log_row(self, timesteps: int, returns: list[float], distances: list[float]) -> None:
+    def _log_row(self, timesteps: int, returns: list[float], episodes: EvalEpisodes) -> None:
         """Append one evaluation (of the policy at ``timesteps`` env steps) to the CSV, with
         the wall seconds since training started; print it when not on a terminal."""
         row = {
             "timesteps": int(timesteps),
             "mean_return": float(np.mean(returns)),
             "std_return": float(np.std(returns)),
-            "mean_distance": float(np.mean(distances)),
-            "std_distance": float(np.std(distances)),
+            "mean_distance": float(np.mean(episodes.distances)),
+            "std_distance": float(np.std(episodes.distances)),
             "wall_s": round(time.time() - self.t0, 1),
+            "cost_of_transport": episodes.cost_of_transport,
+            "success_rate": episodes.success_rate,
         }
         append_eval_log(self.csv_path, row)
         if not sys.stdout.isatty():
+            success = ("" if math.isnan(row["success_rate"])
+                       else f", success {row['success_rate']:.0%}")
             print(f"eval at {row['timesteps']:,} steps ({row['wall_s']:.0f} s): return "
-                  f"{row['mean_return']:.1f}, 30-s distance {row['mean_distance']:.3f} m",
-                  flush=True)
+                  f"{row['mean_return']:.1f}, 30-s distance {row['mean_distance']:.3f} m"
+                  f"{success}", flush=True)
 
     def close(self) -> None:
         """Nothing to release (:class:`~agents.training.background_eval.BackgroundDistanceEval`

@@ -28,9 +28,15 @@ CONFIG_FILE = "config.yaml"
 MODEL_FILE = "model.zip"
 VECNORM_FILE = "vecnormalize.pkl"
 EVAL_LOG = "eval_log.csv"
-EVAL_LOG_FIELDS = (
+# every evaluation row has these (finite: a row without them is torn) ...
+EVAL_LOG_REQUIRED = (
     "timesteps", "mean_return", "std_return", "mean_distance", "std_distance", "wall_s",
 )
+# ... and these, NaN where they do not apply: the electrical cost of transport (J/m; none
+# where the env reports no power) and the fraction of episodes that passed the task's
+# success test (none on the forward task); logs written before them lack the columns
+EVAL_LOG_OPTIONAL = ("cost_of_transport", "success_rate")
+EVAL_LOG_FIELDS = EVAL_LOG_REQUIRED + EVAL_LOG_OPTIONAL
 
 def _jsonable(value: Any) -> Any:
     if is_dataclass(value):
@@ -57,28 +63,37 @@ def read_config(path: Path) -> dict[str, Any]:
 
 
 def append_eval_log(path: Path, row: dict[str, Any]) -> None:
-    new = not path.exists()
+    """Append ``row`` to the log at ``path`` in the file's own columns (a log begun before
+    :data:`EVAL_LOG_OPTIONAL` existed keeps its layout on resume), or start one."""
+    fields = EVAL_LOG_FIELDS
+    if path.exists():
+        with path.open(newline="") as handle:
+            fields = tuple(next(csv.reader(handle), ())) or EVAL_LOG_FIELDS
+    new = not path.exists() or path.stat().st_size == 0
     with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=EVAL_LOG_FIELDS)
+        writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore",
+                                restval="nan")
         if new:
             writer.writeheader()
         writer.writerow(row)
 
 
 def read_eval_log(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Columns of ``eval_log.csv`` as arrays (empty arrays if the file is missing)."""
+    """Columns of ``eval_log.csv`` as arrays (empty arrays if the file is missing; NaN
+    in an optional column the log does not have)."""
     path = Path(path)
     if not path.exists():
         return {key: np.zeros(0) for key in EVAL_LOG_FIELDS}
     with path.open() as handle:
         rows = [row for row in csv.DictReader(handle) if complete_eval_row(row)]
-    return {key: np.array([float(r[key]) for r in rows]) for key in EVAL_LOG_FIELDS}
+    return {key: np.array([float(r.get(key) or "nan") for r in rows])
+            for key in EVAL_LOG_FIELDS}
 
 
 def complete_eval_row(row: dict[str, str | None]) -> bool:
     """A whole eval_log.csv row (a run killed mid-write leaves a torn last line)."""
     try:
-        return all(np.isfinite(float(row[key])) for key in EVAL_LOG_FIELDS)
+        return all(np.isfinite(float(row[key])) for key in EVAL_LOG_REQUIRED)
     except (TypeError, ValueError, KeyError):
         return False
 

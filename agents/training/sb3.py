@@ -54,7 +54,8 @@ from agents.training.run_files import (
 from agents.training.settings import build_env_kwargs
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str):
+    """The SB3 class of ``algo`` (ppo, sac, td3)."""
     from stable_baselines3 import PPO, SAC, TD3
 
     return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
@@ -171,7 +172,7 @@ def train(
 
     venv = make_vec_env(config, stagger=config.get("stagger_episodes", False))
     eval_venv = make_eval_env(config)
-    algo_cls = _algo_class(algo)
+    algo_cls = algo_class(algo)
     if ckpt is not None:
         steps, model_path, vecnorm_path, buffer_path = ckpt
         if use_norm:
