@@ -38,7 +38,7 @@ def test_version_records_hold_the_defaults_of_v0_and_v1():
     assert v0.config == DuckConfig.v0() and v0.frame_skip == 4 and v0.reset_noise_scale == 0.01
     assert v1.config == DuckConfig() and v1.dt == pytest.approx(0.02)
     assert v1.reset_noise_scale == 1e-3
-    assert V0.options == ALL_OPTIONS - {"energy_cost_weight", "task", "randomize",
+    assert V0.options == ALL_OPTIONS - {"energy_cost_weight", "task", "task_weights", "randomize",
                                         "observation_mode", "sensors", "latency",
                                         "observation_history", "privileged_observation"}
     assert V1.options == ALL_OPTIONS
@@ -112,3 +112,27 @@ def test_the_vector_env_shortens_the_episode_to_its_step_limit():
                         max_episode_steps=10)
     assert venv.unwrapped.episode_seconds == pytest.approx(0.2)
     venv.close()
+
+
+def test_task_weights_scale_the_tasks_reward_terms_and_nothing_else():
+    """``task_weights`` sets a task's reward weight: with the same seed and actions the
+    heading term scales by the weight (−w |e| / π per step, linear in w), the other terms
+    and the dynamics stay bit for bit; a weight the task lacks is refused by name."""
+    one = gym.make(duck_env.HEADING_ENV_ID)
+    three = gym.make(duck_env.HEADING_ENV_ID, task_weights={"heading_weight": 3.0})
+    one.reset(seed=4)
+    three.reset(seed=4)
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        action = rng.uniform(-1, 1, 2)
+        obs1, _, _, _, info1 = one.step(action)
+        obs3, _, _, _, info3 = three.step(action)
+        np.testing.assert_array_equal(obs1, obs3)
+        assert info3["reward_heading"] == pytest.approx(3.0 * info1["reward_heading"],
+                                                        rel=1e-12)
+        assert info3["reward_forward"] == info1["reward_forward"]
+    assert info1["reward_heading"] < 0  # the term was exercised
+    with pytest.raises(ValueError, match="no reward weight 'heading_wieght'"):
+        gym.make(duck_env.HEADING_ENV_ID, task_weights={"heading_wieght": 3.0})
+    with pytest.raises(ValueError, match="heading_weight"):
+        gym.make(duck_env.HEADING_ENV_ID, task_weights={"heading_weight": float("nan")})

@@ -2,15 +2,24 @@
 
 Examples::
 
-    duck-benchmark                       # PPO fast and zoo, SAC, TD3 on DuckSwim-v1, seeds 0-4
+    duck-benchmark                       # every setting (below), seeds 0-4
     duck-benchmark --settings ppo-fast --seeds 0 1 --out results/try
+    duck-benchmark --settings ppo-heading ppo-waypoint   # the task chain only
     duck-benchmark --aggregate-only --out results/benchmark   # redo summary and plots
 
+The settings: PPO fast (the default preset) and the zoo's, SAC and TD3 on the forward
+envs of ``--env-ids`` (default DuckSwim-v1); the energy preset on DuckSwim-v1; PPO on
+DuckHeading-v1 from a clone of the steering controller, and on DuckWaypoint-v1 from each
+seed's heading gait (the waypoint setting needs the heading one: list both, or have its
+runs in ``--out`` already).
+
 Writes into ``--out``: ``runs.json``, ``raw/<run>.csv`` (one row per evaluation: env steps,
-wall seconds, return, 30-s distance), ``summary.md`` / ``summary.json`` (IQM with 95 %
-stratified-bootstrap CIs, median and range, steps and seconds to 1.5× the paper's drive)
-and ``learning_curves.png`` / ``performance_profile.png``. A killed benchmark continues
-where it stopped when run again with the same ``--out``.
+wall seconds, return, the task's metric: the 30-s distance or the success rate, and the
+electrical cost of transport), ``summary.md`` / ``summary.json`` (a section per task: IQM
+with 95 % stratified-bootstrap CIs, median and range, how many gaits meet the task's goal,
+steps and seconds to it) and ``learning_curves.png`` / ``performance_profile.png`` (a row
+or panel per task). A killed benchmark continues where it stopped when run again with the
+same ``--out``.
 """
 
 from __future__ import annotations

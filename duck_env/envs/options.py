@@ -66,7 +66,8 @@ class EnvVersion:
     planar_info: bool
 
 
-_V1_ONLY = frozenset({"energy_cost_weight", "task", "randomize", "observation_mode",
+_V1_ONLY = frozenset({"energy_cost_weight", "task", "task_weights", "randomize",
+                      "observation_mode",
                       "sensors", "latency", "observation_history",
                       "privileged_observation"})
 OBSERVATION_MODES = ("ground_truth", "onboard", "sensed_truth")
@@ -95,6 +96,10 @@ class EnvOptions:
             observation.
         task: a :class:`~duck_env.tasks.Task` (v1 only; default: ``SwimForward`` of the
             three weights, which must then stay at their defaults).
+        task_weights: the task's reward weights to change (v1 only): a mapping of its
+            ``*_weight`` fields to values, e.g. ``{"heading_weight": 3.0}`` on the heading
+            task, checked as the task checks them (``Task.with_weights``); a config file
+            or ``duck-train --env task_weights.heading_weight=3`` can give it.
         randomize: domain randomization (v1 only): ``True``, a dict of
             :class:`~duck_env.vehicle.randomization.Randomization` fields, or one.
         backend: ``"c"``, ``"numpy"`` or ``"auto"``; default ``DUCK_ENV_BACKEND``.
@@ -129,6 +134,7 @@ class EnvOptions:
     reset_noise_scale: float = 1e-3
     exclude_current_positions_from_observation: bool = True
     task: Task | None = None
+    task_weights: Mapping[str, float] | None = None
     randomize: bool | dict | Randomization | None = None
     backend: str | None = None
     render_mode: str | None = None
@@ -209,6 +215,11 @@ class EnvOptions:
         if isinstance(history, bool) or not _is_integer(history) or not 1 <= history <= 50:
             raise ValueError(f"observation_history must be an integer in [1, 50] (frames), "
                              f"got {history!r}")
+        if self.task_weights is not None:
+            if not isinstance(self.task_weights, Mapping):
+                raise ValueError(f"task_weights must be a mapping of the task's reward "
+                                 f"weights to numbers, got {self.task_weights!r}")
+            self.make_task()  # names a weight the task lacks, or a value it refuses
 
     @property
     def onboard(self) -> bool:
@@ -230,8 +241,12 @@ class EnvOptions:
 
     def make_task(self) -> Task:
         """The env's own task: a copy of ``task`` (each env keeps its own state), or
-        ``SwimForward`` of the three weights (which checks them); ``TypeError`` for what
-        is not a :class:`~duck_env.tasks.Task`."""
+        ``SwimForward`` of the three weights (which checks them), with ``task_weights``
+        changed; ``TypeError`` for what is not a :class:`~duck_env.tasks.Task`."""
+        task = self._task()
+        return task.with_weights(**dict(self.task_weights)) if self.task_weights else task
+
+    def _task(self) -> Task:
         default = SwimForward(self.forward_reward_weight, self.ctrl_cost_weight,
                               self.energy_cost_weight)
         if self.task is None:
