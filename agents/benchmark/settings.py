@@ -109,7 +109,8 @@ SETTINGS: dict[str, Setting] = {
         task="energy (DuckSwim-v1, energy_cost_weight 0.05)",
         goal=Goal("30-s distance", "m", 9.0, max_cost_of_transport=6.5)),
     # the task chain of scripts/task_gaits.py: the fast preset from a clone of the
-    # steering controller; then the waypoint task from each seed's heading gait. 500k
+    # steering controller; then the zoo preset at half its learning rate on the waypoint
+    # task from each seed's heading gait (docs/training.md#task-gaits-on-every-seed). 500k
     # waypoint steps, not the documented chain's 1 M: on every seed of that chain a
     # checkpoint at or before 500k passed >= 19 of 20 validation episodes
     # (docs/task_gaits/waypoint/seed<k>.json)
@@ -118,7 +119,8 @@ SETTINGS: dict[str, Setting] = {
         (f"eval.episodes={TASK_EVAL_EPISODES}",), env_id=duck_env.HEADING_ENV_ID,
         start="clone", select_episodes=20),
     "ppo-waypoint": Setting(
-        "PPO zoo from the heading gait, 500k steps", "ppo", "zoo",
-        (f"eval.episodes={TASK_EVAL_EPISODES}", "total_timesteps=500000"),
+        "PPO zoo (learning rate 3e-4) from the heading gait, 500k steps", "ppo", "zoo",
+        (f"eval.episodes={TASK_EVAL_EPISODES}", "hyperparams.learning_rate=3e-4",
+         "total_timesteps=500000"),
         env_id=duck_env.WAYPOINT_ENV_ID, start="ppo-heading", select_episodes=20),
 }
