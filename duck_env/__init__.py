@@ -30,9 +30,13 @@ ENV_ID_V0 = "duck_env/DuckSwim-v0"
 # drive on that env's vehicle, read off its multi-seed benchmark's evaluations, where the
 # return is 49.9 per metre less about 1: DuckSwim-v1 at 8.625 m (docs/benchmark/
 # summary.json: return_at_threshold, 429.1), DuckSwim-v0 at 1.868 m (docs/benchmark_v0/,
-# 92.5); DuckSwimOnboard-v1 shares v1's (below). The heading and waypoint tasks have none:
-# their success tests are not a return level (docs/envs/)
+# 92.5); DuckSwimOnboard-v1 shares v1's (below). The heading and waypoint tasks' are the
+# lowest return at which every in-training evaluation (8 episodes) of the benchmark's PPO
+# runs passed the task's success test in >= 90 % of its episodes (docs/benchmark/
+# summary.json: return_for_success, 334.7 and 116.9, rounded up): enough to call a gait
+# solved, not needed for it (most passing evaluations returned less; docs/envs/)
 REWARD_THRESHOLDS = {ENV_ID: 429.0, ENV_ID_V0: 92.5}
+TASK_REWARD_THRESHOLDS = {"heading": 335.0, "waypoint": 117.0}
 
 for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
                            (ENV_ID, "DuckSwimV1Env", "DuckSwimV1VectorEnv")):
@@ -103,20 +107,24 @@ def task_of(env_id: str) -> Task:
 
 
 # Tasks beyond swimming forward, on the v1 vehicle (duck_env.tasks); each task carries its id
-HEADING_ENV_ID = register_task(HoldHeading())
-WAYPOINT_ENV_ID = register_task(ReachWaypoint())
+HEADING_ENV_ID = register_task(HoldHeading(),
+                               reward_threshold=TASK_REWARD_THRESHOLDS["heading"])
+WAYPOINT_ENV_ID = register_task(ReachWaypoint(),
+                                reward_threshold=TASK_REWARD_THRESHOLDS["waypoint"])
 
 # The same tasks observed through the vehicle's onboard sensors, with 0-40 ms delays
 # (duck_env.sensing; docs/onboard.md)
 ONBOARD = {"observation_mode": "onboard", "latency": True}
-# its reward is DuckSwim-v1's (read off the true state, whatever the observation), so
-# its threshold is too
+# their rewards are the ground-truth envs' (read off the true state, whatever the
+# observation), so their thresholds are too
 ONBOARD_ENV_ID = register_task(SwimForward(), "duck_env/DuckSwimOnboard-v1",
                                reward_threshold=REWARD_THRESHOLDS[ENV_ID], **ONBOARD)
-ONBOARD_HEADING_ENV_ID = register_task(HoldHeading(), "duck_env/DuckHeadingOnboard-v1",
-                                       **ONBOARD)
-ONBOARD_WAYPOINT_ENV_ID = register_task(ReachWaypoint(), "duck_env/DuckWaypointOnboard-v1",
-                                        **ONBOARD)
+ONBOARD_HEADING_ENV_ID = register_task(
+    HoldHeading(), "duck_env/DuckHeadingOnboard-v1",
+    reward_threshold=TASK_REWARD_THRESHOLDS["heading"], **ONBOARD)
+ONBOARD_WAYPOINT_ENV_ID = register_task(
+    ReachWaypoint(), "duck_env/DuckWaypointOnboard-v1",
+    reward_threshold=TASK_REWARD_THRESHOLDS["waypoint"], **ONBOARD)
 ONBOARD_ENV_IDS = (ONBOARD_ENV_ID, ONBOARD_HEADING_ENV_ID, ONBOARD_WAYPOINT_ENV_ID)
 
 # every env duck_env registers

@@ -30,6 +30,13 @@ from duck_env.vehicle.config import DuckConfig
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 PAGES = DOCS / "envs"
+TASK_THRESHOLD = ("the lowest return at which every in-training evaluation (8 episodes) of "
+                  "the benchmark's PPO runs on {task} passed the success test in ≥ 90 % of "
+                  "its episodes ({value:.1f}, rounded up; [benchmark/](../benchmark/"
+                  "summary.md), `return_for_success`): a gait evaluating at or above it "
+                  "has solved the task, but most passing evaluations returned less "
+                  "({passing_below} of the {passing} that passed), since the return does "
+                  "not rank gaits by success{onboard}")
 THRESHOLD_NOTE = {
     duck_env.ENV_ID: "the return of a 30-s episode at 1.5 × the paper's drive (8.625 m), "
                      "read off the multi-seed benchmark ([training.md](../training.md))",
@@ -42,47 +49,33 @@ THRESHOLD_NOTE = {
 }
 
 
-# why a task env has no threshold: its success test is not a return level, read off the
-# committed multi-seed runs of scripts/task_gaits.py (their 20-episode comparisons); the
-# onboard variants have the same reward (read off the true state), so the same reason
-TASK_GAIT_RUNS = {
-    duck_env.HEADING_ENV_ID: [DOCS / "task_gaits" / "heading" / "runs.json"],
-    duck_env.WAYPOINT_ENV_ID: sorted((DOCS / "task_gaits" / "waypoint").glob("seed*.json")),
+# a task env's threshold comes from the benchmark's runs of its ground-truth env; an
+# onboard variant has the same reward (read off the true state), so the same threshold
+TASK_THRESHOLD_SOURCE = {
+    duck_env.HEADING_ENV_ID: duck_env.HEADING_ENV_ID,
+    duck_env.WAYPOINT_ENV_ID: duck_env.WAYPOINT_ENV_ID,
+    duck_env.ONBOARD_HEADING_ENV_ID: duck_env.HEADING_ENV_ID,
+    duck_env.ONBOARD_WAYPOINT_ENV_ID: duck_env.WAYPOINT_ENV_ID,
 }
-SAME_REWARD_AS = {duck_env.ONBOARD_HEADING_ENV_ID: duck_env.HEADING_ENV_ID,
-                  duck_env.ONBOARD_WAYPOINT_ENV_ID: duck_env.WAYPOINT_ENV_ID}
 
 
-def no_threshold_note(env_id: str) -> str | None:
-    """Why ``env_id`` has no ``reward_threshold``, from its task-gait runs, or None."""
-    if env_id in SAME_REWARD_AS:
-        reason = no_threshold_note(SAME_REWARD_AS[env_id])
-        return reason and (f"none: the same reward as {SAME_REWARD_AS[env_id].split('/')[-1]}"
-                           f" (read off the true state whatever the observation), whose "
-                           f"return does not track its success test either")
-    paths = [path for path in TASK_GAIT_RUNS.get(env_id, []) if path.exists()]
-    if not paths:
-        return None
-    runs = [run for path in paths for run in json.loads(path.read_text())["runs"]]
-    gaits = [run["gait"]["episode_return_mean"] for run in runs]
-    held = [run["successes"] for run in runs]
-    baseline = runs[0]["baseline"]
-    episodes = int(baseline["episodes"])
-    # the policy that succeeds less often at the higher return, against the one it passes
-    scored = [("the steering baseline", baseline["episode_return_mean"],
-               round(baseline["success_rate"] * episodes))] + [
-        (f"seed {run['seed']}", run["gait"]["episode_return_mean"], run["successes"])
-        for run in runs]
-    pairs = [(a, b) for a in scored for b in scored if a[2] < b[2] and a[1] > b[1]]
-    (low, high) = max(pairs, key=lambda pair: pair[0][1] - pair[1][1])
-    return (f"none: the task is judged by its success test, which the return does not "
-            f"track: over {episodes} seeded episodes the steering baseline succeeds in "
-            f"{round(baseline['success_rate'] * episodes)}/{episodes} at a mean return of "
-            f"{baseline['episode_return_mean']:.0f}, the {len(runs)} PPO gaits of "
-            f"`scripts/task_gaits.py` in {min(held)}-{max(held)}/{episodes} at "
-            f"{min(gaits):.0f} to {max(gaits):.0f}; {low[0]} succeeds in {low[2]}/{episodes} "
-            f"at {low[1]:.1f}, {high[0]} in {high[2]}/{episodes} at {high[1]:.1f} "
-            f"([training.md](../training.md#task-gaits-on-every-seed))")
+def threshold_note(env_id: str) -> str:
+    """How ``env_id``'s ``reward_threshold`` was set: a forward env's note, or a task
+    env's, read off the committed benchmark's ``summary.json``."""
+    source = TASK_THRESHOLD_SOURCE.get(env_id)
+    if source is None:
+        return THRESHOLD_NOTE.get(env_id, "")
+    summary = json.loads((DOCS / "benchmark" / "summary.json").read_text())
+    group = next(item for item in summary.values()
+                 if item["env_id"] == source and "return_for_success" in item)
+    fit = group["return_for_success"]
+    passing = fit["evaluations_at_or_above"] + fit["passing_below"]
+    onboard = ("" if source == env_id else
+               f"; {source.split('/')[-1]}'s, whose reward this env shares (read off the "
+               f"true state whatever the observation)")
+    return TASK_THRESHOLD.format(task=source.split("/")[-1], value=fit["value"],
+                                 passing_below=fit["passing_below"], passing=passing,
+                                 onboard=onboard)
 
 
 def page_name(env_id: str) -> str:
@@ -105,9 +98,9 @@ def env_page(env_id: str) -> str:
               "# N vehicles in one process, their hydrodynamics batched in one kernel call",
               f'envs = gym.make_vec("duck_env:{env_id}", num_envs=64, '
               'vectorization_mode="vector_entry_point")', "```", ""]
-    threshold = (no_threshold_note(env_id) or "none yet (no multi-seed benchmark of this env)"
+    threshold = ("none yet (no multi-seed benchmark of this env)"
                  if spec.reward_threshold is None else
-                 f"{spec.reward_threshold:g}: {THRESHOLD_NOTE.get(env_id, '')}")
+                 f"{spec.reward_threshold:g}: {threshold_note(env_id)}")
     kwargs = ", ".join(f"`{k}={v!r}`" for k, v in spec.kwargs.items()) or "none"
     lines += [
         "| | |", "|---|---|",

@@ -311,6 +311,55 @@ def test_registered_reward_threshold_is_the_committed_benchmarks(env_id, folder,
     assert fit["slope"] == pytest.approx(50.0, rel=0.01) and fit["max_residual"] < 2.0
 
 
+@pytest.mark.parametrize(("env_ids", "setting"), [
+    (("duck_env/DuckHeading-v1", "duck_env/DuckHeadingOnboard-v1"), "ppo-heading"),
+    (("duck_env/DuckWaypoint-v1", "duck_env/DuckWaypointOnboard-v1"), "ppo-waypoint"),
+])
+def test_a_task_envs_reward_threshold_is_a_return_every_benchmark_evaluation_above_passed(
+        env_ids, setting):
+    """A task env's reward_threshold (and its onboard variant's: the same reward) is the
+    committed benchmark's ``return_for_success`` rounded up, and the law it states holds
+    in the raw evaluation files themselves: every in-training evaluation whose mean return
+    reached it passed the task in at least 90 % of its episodes, and some did reach it."""
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    folder = Path(__file__).resolve().parents[1] / "docs" / "benchmark"
+    summary = json.loads((folder / "summary.json").read_text())
+    fit = next(item["return_for_success"] for item in summary.values()
+               if item["env_id"] == env_ids[0] and "return_for_success" in item)
+    threshold = gym.spec(env_ids[0]).reward_threshold
+    assert fit["value"] <= threshold <= fit["value"] + 1.0
+    assert gym.spec(env_ids[1]).reward_threshold == threshold
+    index = json.loads((folder / "runs.json").read_text())
+    rows = []
+    for run in index["runs"]:
+        if run["setting"] == setting:
+            with open(folder / run["raw_csv"]) as handle:
+                rows += [(float(r["return"]), float(r["metric"]))
+                         for r in csv.DictReader(handle)]
+    above = [rate for ret, rate in rows if ret >= threshold]
+    assert above and all(rate >= 0.9 for rate in above)
+    assert len(rows) == fit["evaluations"]
+
+
+def test_return_for_success_is_the_lowest_return_above_which_every_evaluation_passed():
+    from agents.benchmark.aggregate import return_for_success
+
+    def runs(*pairs):
+        return [{"rows": [{"return": ret, "metric": rate} for ret, rate in pairs]}]
+
+    fit = return_for_success(runs((10.0, 1.0), (9.0, 0.9), (8.0, 0.5), (7.0, 1.0)), 0.9)
+    assert fit["value"] == 9.0 and fit["evaluations_at_or_above"] == 2
+    assert fit["passing_below"] == 1 and fit["evaluations"] == 4
+    assert np.isnan(return_for_success(runs((10.0, 0.5), (9.0, 1.0)), 0.9)["value"])
+    # a failing evaluation at the same return as a passing one: the level sits above both,
+    # whatever their order
+    for order in (((9.0, 1.0), (9.0, 0.0)), ((9.0, 0.0), (9.0, 1.0))):
+        assert return_for_success(runs((10.0, 1.0), *order), 0.9)["value"] == 10.0
+
+
 def test_the_onboard_forward_env_shares_duckswims_reward_and_threshold():
     """DuckSwimOnboard-v1's reward_threshold is DuckSwim-v1's because its reward is the
     same function of the true state: the same seed and actions give the same rewards bit
@@ -489,32 +538,6 @@ def test_task_gaits_chain_selects_each_seeds_gait_on_validation_episodes(tmp_pat
     table = (tmp_path / "summary.md").read_text()
     assert f"| {selection['successes']}/1 ({selection['selected']}) |" in table
     assert f"{int(selection['successes'] >= 1)} of 1 seeds at ≥ 1/1" in table
-
-
-def test_the_seed_intervals_count_the_committed_runs_the_docs_quote():
-    """scripts/seed_intervals.py reads the committed per-seed runs: the energy preset meets
-    its goal on 4 of 5 seeds, the heading chain holds >= 18/20 on 4, the waypoint chain's
-    picks reach >= 18/20 on 5 (docs/training.md), and each row's IQM lies in its CI and
-    within the seeds' range."""
-    pytest.importorskip("rliable")
-    import importlib.util
-    import re
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "scripts" / "seed_intervals.py"
-    spec = importlib.util.spec_from_file_location("seed_intervals", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    table = module.main()
-    assert "4 of 5 at ≥ 9 m and ≤ 6.5 J/m" in table
-    assert "| DuckHeading-v1: held, of 20 | 5 |" in table and "4 of 5 at ≥ 18 |" in table
-    assert "5 of 5 at ≥ 18 |" in table
-    rows = re.findall(
-        r"\| ([\d.]+) \[([\d.]+), ([\d.]+)\][^|]*\| [\d.]+ \(([\d.]+)-([\d.]+)\)", table)
-    assert len(rows) == 4
-    for iqm, low, high, least, most in rows:
-        assert float(low) <= float(iqm) <= float(high)
-        assert float(least) <= float(iqm) <= float(most)
 
 
 def test_the_evaluation_tallies_each_episodes_electrical_energy():

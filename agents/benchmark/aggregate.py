@@ -59,7 +59,18 @@ def read_runs(folder: str | Path) -> list[dict[str, Any]]:
             row.setdefault("cost_of_transport", math.nan)
         run.setdefault("task", run["env_id"].split("/")[-1])
         run.setdefault("max_cost_of_transport", None)
-    return runs
+    return sorted(runs, key=_setting_order)
+
+
+def _setting_order(run: dict[str, Any]) -> tuple[int, str, int]:
+    """Runs in the order of the settings table (the forward task first), a setting's
+    runs by env and seed; a setting no longer in the table goes last."""
+    from agents.benchmark.settings import SETTINGS
+
+    names = list(SETTINGS)
+    setting = run.get("setting")
+    return (names.index(setting) if setting in names else len(names), run["env_id"],
+            run["seed"])
 
 
 def by_task(runs: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
@@ -151,14 +162,14 @@ def return_for_success(runs: list[dict[str, Any]], rate: float) -> dict[str, flo
     best-returning evaluation did not): the basis of a task env's ``reward_threshold``,
     whose return does not rank evaluations by success. Also how many evaluations reached
     R, and how many below it passed too (the return misses those)."""
-    rows = sorted((row for run in runs for row in run["rows"]), key=lambda r: -r["return"])
+    # by return, highest first; among equal returns the failing first, so that R sits
+    # above a failure that ties with passes
+    rows = sorted((row for run in runs for row in run["rows"]),
+                  key=lambda r: (-r["return"], r["metric"]))
     above = 0
     while above < len(rows) and rows[above]["metric"] >= rate:
         above += 1
-    # R must also exclude the first failing evaluation: ties at its return fall below R
     value = rows[above - 1]["return"] if above else math.nan
-    if above < len(rows) and above and rows[above]["return"] == value:
-        value = math.nan
     passing_below = sum(row["metric"] >= rate for row in rows[above:])
     return {"value": float(value), "rate": rate, "evaluations": len(rows),
             "evaluations_at_or_above": above, "passing_below": int(passing_below)}
@@ -432,11 +443,13 @@ def markdown(summary: dict[str, Any], index: dict[str, Any]) -> str:
     dates = sorted(run["date"][:10] for run in index["runs"] if run.get("date"))
     thresholds = ", ".join(f"{env_id.split('/')[-1]} {threshold:.3f} m" for env_id, threshold
                            in sorted({run["env_id"]: run["threshold"] for run in index["runs"]
-                                      if run["metric_unit"] == "m"}.items()))
+                                      if run["metric_unit"] == "m"
+                                      and run.get("max_cost_of_transport") is None}.items()))
     lines += ["", f"Machine: {', '.join(cpus)}, {machine.get('available_cpus')} CPUs, "
               f"torch threads per run {machine.get('torch_threads')}"
-              + (f"; runs dated {dates[0]} to {dates[-1]} (older runs undated)" if dates
-                 else "") + "; "
+              + (f"; runs dated {dates[0]} to {dates[-1]}"
+                 + (" (older runs undated)" if len(dates) < len(index["runs"]) else "")
+                 if dates else "") + "; "
               + ", ".join(f"{k} {v}" for k, v in versions.items()),
               f"Forward goal: 1.5 × the paper's drive at t0 = 1 s on each env's vehicle "
               f"({thresholds}). Task goals: the training issue's bars. "
