@@ -18,7 +18,7 @@ from agents.policies.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, W
 
 PRETRAINED = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
 GAITS = ("ppo_duckswim_v0", "ppo_duckswim_v1", "ppo_duckswim_v1_energy",
-         "ppo_duckswimonboard_v1")
+         "ppo_duckswimonboard_v1", "ppo_duckheadingonboard_v1")
 
 
 class Payload:

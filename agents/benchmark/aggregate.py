@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.benchmark.settings import SETTINGS, Goal
+
 BOOTSTRAP_REPS = 2000  # rliable's default for profiles; enough for a 95 % CI of 5 runs
 BOOTSTRAP_SEED = 0  # the CIs are reproducible (see seeded_bootstrap)
 
@@ -65,8 +67,6 @@ def read_runs(folder: str | Path) -> list[dict[str, Any]]:
 def _setting_order(run: dict[str, Any]) -> tuple[int, str, int]:
     """Runs in the order of the settings table (the forward task first), a setting's
     runs by env and seed; a setting no longer in the table goes last."""
-    from agents.benchmark.settings import SETTINGS
-
     names = list(SETTINGS)
     setting = run.get("setting")
     return (names.index(setting) if setting in names else len(names), run["env_id"],
@@ -192,8 +192,8 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
             "label": first["label"], "env_id": first["env_id"], "task": first["task"],
             "metric": first["metric"], "metric_unit": first["metric_unit"],
             "threshold": threshold, "max_cost_of_transport": bound,
-            "goal": first.get("goal", f"{first['metric']} ≥ {threshold:g} "
-                                      f"{first['metric_unit']}"),
+            "goal": Goal(first["metric"], first["metric_unit"], threshold,
+                         bound).describe(),
             "seeds": [run["seed"] for run in members],
             "final_metric": {"iqm": iqm, "ci95": [low, high],
                              **_median_range(list(finals))},

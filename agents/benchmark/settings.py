@@ -50,7 +50,8 @@ class Goal:
         return bound is None or cost_of_transport <= bound
 
     def describe(self) -> str:
-        text = f"{self.metric} ≥ {self.at_least:g} {self.unit}"
+        text = (f"{self.metric} ≥ {self.at_least:g} {self.unit}" if self.unit == "m"
+                else f"{self.metric} ≥ {self.at_least:g} ({self.unit})")
         if self.max_cost_of_transport is not None:
             text += f" at ≤ {self.max_cost_of_transport:g} J/m electrical cost of transport"
         return text
