@@ -6,9 +6,11 @@ success test.
     python scripts/task_gaits.py --env-id duck_env/DuckWaypoint-v1 --seeds 0 1 2 3 4 \
         --start-from results/task_gaits/heading --preset zoo --set hyperparams.learning_rate=3e-4 \
         --out results/task_gaits/waypoint
-    python scripts/task_gaits.py --env-id duck_env/DuckHeadingOnboard-v1 --seeds 0 \
-        --env privileged_observation=true --env randomize=true --randomize \
-        --out results/task_gaits/heading_onboard
+    python scripts/task_gaits.py --env-id duck_env/DuckHeadingOnboard-v1 --seeds 0 1 2 3 4 \
+        --env privileged_observation=true --env randomize=true \
+        --env task_weights.heading_weight=3 --randomize --select-episodes 20 \
+        --set total_timesteps=1200000 --set checkpoint_freq=200000 \
+        --out results/task_gaits/heading_onboard_w3
 
 Per seed (:func:`agents.benchmark.task_gaits.run_task_gaits`): a clone of the steering
 baseline, ``duck-train``'s default preset from it, and the best policy beside the baseline
