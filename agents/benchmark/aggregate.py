@@ -16,6 +16,7 @@ import json
 import math
 import warnings
 from collections import defaultdict
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -335,17 +336,18 @@ def _fmt_success(figures: dict[str, Any] | None) -> str:
     return f"{figures['successes']}/{figures['episodes']}"
 
 
-def _task_rows(items: list[dict[str, Any]]) -> list[str]:
-    """Per-seed rows of a task judged by its success test."""
-    lines = ["| setting | seed | gait: success | last policy | best-return policy "
-             "| gait's policy | electrical CoT (J/m) | steps to goal | wall s to goal "
-             "| env steps/s |", "|---|---|---|---|---|---|---|---|---|---|"]
+def _per_seed_table(items: list[dict[str, Any]], titles: str,
+                    cells: Callable[[dict[str, Any]], str]) -> list[str]:
+    """Per-seed rows: setting and seed, the task's own ``titles`` / ``cells(run)`` (``|``
+    separated), then every task's: cost of transport, steps and seconds to the goal,
+    throughput."""
+    lines = [f"| setting | seed | {titles} | electrical CoT (J/m) | steps to goal "
+             "| wall s to goal | env steps/s |",
+             "|---|---|" + "---|" * (titles.count("|") + 1) + "---|---|---|---|"]
     for item in items:
         for run in item["per_seed"]:
             lines.append(
-                f"| {item['label']} | {run['seed']} | {_fmt_success(run['final'])} | "
-                f"{_fmt_success(run['last'])} | {_fmt_success(run.get('best_return'))} | "
-                f"{run.get('selected') or 'best'} | "
+                f"| {item['label']} | {run['seed']} | {cells(run)} | "
                 f"{_fmt_cell(run['final'].get('cost_of_transport'))} | "
                 f"{_fmt_or_dash(run['steps_to_threshold'])} | "
                 f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
@@ -353,23 +355,24 @@ def _task_rows(items: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _task_rows(items: list[dict[str, Any]]) -> list[str]:
+    """Per-seed rows of a task judged by its success test."""
+    return _per_seed_table(
+        items, "gait: success | last policy | best-return policy | gait's policy",
+        lambda run: f"{_fmt_success(run['final'])} | {_fmt_success(run['last'])} | "
+                    f"{_fmt_success(run.get('best_return'))} | "
+                    f"{run.get('selected') or 'best'}")
+
+
 def _forward_rows(items: list[dict[str, Any]]) -> list[str]:
     """Per-seed rows of the forward task (and the energy task)."""
-    lines = ["| setting | seed | distance (m) | last (m) | depth change (m) | lateral drift (m) "
-             "| electrical CoT (J/m) | steps to goal | wall s to goal | env steps/s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for item in items:
-        for run in item["per_seed"]:
-            final, last = run["final"], run.get("last") or {"metric": math.nan}
-            lines.append(
-                f"| {item['label']} | {run['seed']} | {final['metric']:.2f} | "
-                f"{last['metric']:.2f} | {final['depth_change']:+.2f} | "
-                f"{final['lateral_drift']:+.2f} | "
-                f"{_fmt_cell(final.get('cost_of_transport'))} | "
-                f"{_fmt_or_dash(run['steps_to_threshold'])} | "
-                f"{_fmt_or_dash(run['wall_s_to_threshold'], 1)} | "
-                f"{_fmt_or_dash(run['env_steps_per_s'])} |")
-    return lines
+    def cells(run: dict[str, Any]) -> str:
+        final, last = run["final"], run.get("last") or {"metric": math.nan}
+        return (f"{final['metric']:.2f} | {last['metric']:.2f} | "
+                f"{final['depth_change']:+.2f} | {final['lateral_drift']:+.2f}")
+
+    return _per_seed_table(
+        items, "distance (m) | last (m) | depth change (m) | lateral drift (m)", cells)
 
 
 def _reference_rows(rows: list[dict[str, Any]]) -> list[str]:

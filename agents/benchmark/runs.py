@@ -26,11 +26,11 @@ from typing import Any
 
 import duck_env
 from agents.benchmark.provenance import cpu_model, machine, versions
-from agents.benchmark.scoring import figures_of, score_baselines
+from agents.benchmark.scoring import gait_figures, score_baselines, task_figures
 from agents.benchmark.settings import SETTINGS, Setting, goal_of, task_name
 from agents.evaluation.tasks import judged_by_task
 from agents.training.config import resolve_config
-from agents.training.run_files import EVAL_LOG
+from agents.training.run_files import EVAL_LOG, read_eval_log
 from agents.training.sb3 import train
 from agents.training.settings import build_env_kwargs
 
@@ -38,8 +38,6 @@ from agents.training.settings import build_env_kwargs
 def write_raw_csv(eval_log: Path, path: Path, metric: str = "mean_distance") -> int:
     """``eval_log.csv`` of a run as the benchmark's raw rows, the log's ``metric`` column
     as the metric (NaN where an older log lacks it); returns their count."""
-    from agents.training.run_files import read_eval_log
-
     log = read_eval_log(eval_log)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as handle:
@@ -146,7 +144,8 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
         raw = Path("raw") / f"{name}.csv"
         write_raw_csv(run_dir / EVAL_LOG, out / raw,
                       metric="success_rate" if judged else "mean_distance")
-        figures, episodes = figures_of(env_id), final_episodes * (2 if judged else 1)
+        figures = task_figures if judged else gait_figures
+        episodes = final_episodes * (2 if judged else 1)
         gait, selection = run_dir / "best", None
         if setting.select_episodes:
             selection = select_by_validation(run_dir, env_id,

@@ -137,9 +137,3 @@ def task_figures(env_id: str, policy: PolicySource, env_kwargs: dict[str, Any],
             "mean_return": float(np.mean([run.episode_return for run in runs])),
             "cost_of_transport": (sum(run.electrical_energy for run in runs) / path
                                   if path > 0 else float("nan"))}
-
-
-def figures_of(env_id: str) -> Callable[..., dict[str, float]]:
-    """:func:`task_figures` where ``env_id``'s task has its own success test, else
-    :func:`gait_figures`."""
-    return task_figures if judged_by_task(duck_env.task_of(env_id)) else gait_figures

@@ -104,19 +104,11 @@ def _write_safe_files(folder: Path) -> None:
     writes them beside best/ and final/), so a run can start from it (``init_from``, which
     reads them to widen a policy's inputs) and ``load_policy`` reads it without
     unpickling. The pickles read here are the run's own, just written."""
-    import pickle
-
+    from agents.policies.loading import load_sb3_files
     from agents.policies.safe_policy import save_safe
-    from agents.training.run_files import CONFIG_FILE, MODEL_FILE, VECNORM_FILE, read_config
-    from agents.training.sb3 import algo_class
 
-    algo = read_config(folder / CONFIG_FILE)["algo"]
-    model = algo_class(algo).load(folder / MODEL_FILE, device="cpu")
-    vecnorm = None
-    if (folder / VECNORM_FILE).exists():
-        with open(folder / VECNORM_FILE, "rb") as handle:
-            vecnorm = pickle.load(handle)  # noqa: S301 - the run's own statistics
-    save_safe(model, vecnorm, folder)
+    model, vecnormalize, _, _ = load_sb3_files(folder)
+    save_safe(model, vecnormalize, folder)
 
 
 def chain_config(env_id: str, seed: int, clone_dir: Path,

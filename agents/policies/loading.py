@@ -187,6 +187,15 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
         config = yaml.safe_load(config_path.read_text()) if config_path.exists() else {}
         model, vecnormalize = load_safe(folder, device)
         return _policy(model, vecnormalize, config, env, folder / WEIGHTS_FILE, path)
+    model, vecnormalize, config, model_path = load_sb3_files(Path(path), device)
+    return _policy(model, vecnormalize, config, env, model_path, path)
+
+
+def load_sb3_files(path: Path, device: str = "cpu") -> tuple[Any, Any, dict, Path]:
+    """The SB3 model, its VecNormalize statistics (None if it was not normalized; not
+    training) and its run config that :func:`policy_files` finds for ``path`` (a policy
+    folder or a checkpoint ``.zip``), and the model file: unpickled, with the warning
+    that says so. ``FileNotFoundError`` if a normalized model's statistics are missing."""
     from stable_baselines3 import PPO, SAC, TD3
 
     model_path, vecnorm_path, config_path = policy_files(Path(path))
@@ -215,7 +224,7 @@ def load_policy(path: str | os.PathLike, env: Any = None, device: str = "cpu",
         with open(vecnorm_path, "rb") as handle:
             vecnormalize = pickle.load(handle)
         vecnormalize.training = False
-    return _policy(model, vecnormalize, config, env, model_path, path)
+    return model, vecnormalize, config, model_path
 
 
 def _policy(model: Any, vecnormalize: Any, config: dict, env: Any, model_path: Path,
