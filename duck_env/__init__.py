@@ -1,6 +1,7 @@
 """duck_env: a Gymnasium/MuJoCo underwater vehicle driven by duck-webbed-foot paddles.
 
 ``import duck_env`` registers ``duck_env/DuckSwim-v1`` (the buildable vehicle),
+``duck_env/DuckSwim-v2`` (v1 with the fin plate law fitted to measured plates),
 ``duck_env/DuckSwim-v0`` (the original release, unchanged) and two tasks on the v1
 vehicle, ``duck_env/DuckHeading-v1`` and ``duck_env/DuckWaypoint-v1``; ``gymnasium.make(
 "duck_env:duck_env/DuckSwim-v1")`` imports this package first, so it needs no prior import.
@@ -23,23 +24,28 @@ from duck_env.vehicle.config import DuckConfig, HullConfig, MechanismConfig, Sto
 
 __version__ = "0.1.0"
 
-ENV_ID = "duck_env/DuckSwim-v1"  # the current version
+# the current version: v1's vehicle with the fin plate law fitted to measured plates
+ENV_ID = "duck_env/DuckSwim-v2"
+ENV_ID_V2 = ENV_ID
+ENV_ID_V1 = "duck_env/DuckSwim-v1"  # the buildable vehicle of v1 (the committed gaits', tasks')
 ENV_ID_V0 = "duck_env/DuckSwim-v0"
 
 # The forward envs' reward_threshold: the return of a 30-s episode at 1.5x the paper's
 # drive on that env's vehicle, read off its multi-seed benchmark's evaluations, where the
 # return is 49.9 per metre less about 1: DuckSwim-v1 at 8.625 m (docs/benchmark/
 # summary.json: return_at_threshold, 429.1), DuckSwim-v0 at 1.868 m (docs/benchmark_v0/,
-# 92.5); DuckSwimOnboard-v1 shares v1's (below). The heading and waypoint tasks' are the
+# 92.5), DuckSwim-v2 at 9.239 m (docs/benchmark_v2/, 459.7); DuckSwimOnboard-v1 shares
+# v1's (below). The heading and waypoint tasks' are the
 # lowest return at which every in-training evaluation (8 episodes) of the benchmark's PPO
 # runs passed the task's success test in >= 90 % of its episodes (docs/benchmark/
 # summary.json: return_for_success, 334.7 and 116.9, rounded up): enough to call a gait
 # solved, not needed for it (most passing evaluations returned less; docs/envs/)
-REWARD_THRESHOLDS = {ENV_ID: 429.0, ENV_ID_V0: 92.5}
+REWARD_THRESHOLDS = {ENV_ID_V1: 429.0, ENV_ID_V0: 92.5, ENV_ID_V2: 459.7}
 TASK_REWARD_THRESHOLDS = {"heading": 335.0, "waypoint": 117.0}
 
 for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
-                           (ENV_ID, "DuckSwimV1Env", "DuckSwimV1VectorEnv")):
+                           (ENV_ID_V1, "DuckSwimV1Env", "DuckSwimV1VectorEnv"),
+                           (ENV_ID_V2, "DuckSwimV2Env", "DuckSwimV2VectorEnv")):
     if _id not in registry:
         register(
             id=_id,
@@ -53,23 +59,34 @@ for _id, _env, _vector in ((ENV_ID_V0, "DuckSwimEnv", "DuckSwimVectorEnv"),
 
 
 
+# the vehicle versions a task can be registered on: their single and vector entry points
+TASK_VEHICLES = {1: ("DuckSwimV1Env", "DuckSwimV1VectorEnv"),
+                 2: ("DuckSwimV2Env", "DuckSwimV2VectorEnv")}
+
+
 def register_task(task: Task, env_id: str | None = None, *,
-                  reward_threshold: float | None = None, **options) -> str:
-    """Register ``task`` on the v1 vehicle as a Gymnasium env (single and native vector),
-    under ``env_id`` (default: the task's ``env_id``), with the task's
-    ``episode_seconds`` and any other env ``options`` (e.g. ``observation_mode``);
-    ``max_episode_steps`` is that episode in 20-ms control steps. Returns the id.
-    Registering an id again is a no-op, as importing this package twice is."""
+                  reward_threshold: float | None = None, vehicle: int = 1, **options) -> str:
+    """Register ``task`` on the vehicle of env version ``vehicle`` (1, the default, which
+    duck_env's own task envs use; or 2, the current forward env's fin law) as a Gymnasium
+    env (single and native vector), under ``env_id`` (default: the task's ``env_id``), with
+    the task's ``episode_seconds`` and any other env ``options`` (e.g.
+    ``observation_mode``); ``max_episode_steps`` is that episode in 20-ms control steps.
+    Returns the id. Registering an id again is a no-op, as importing this package twice
+    is."""
     env_id = env_id or task.env_id
     if not env_id:
         raise ValueError(f"{type(task).__name__} has no env_id: pass register_task(task, "
                          f"'namespace/Name-v1')")
+    if isinstance(vehicle, bool) or vehicle not in TASK_VEHICLES:
+        raise ValueError(f"vehicle must be one of {sorted(TASK_VEHICLES)} (an env version), "
+                         f"got {vehicle!r}")
+    single, vector = TASK_VEHICLES[vehicle]
     if env_id not in registry:
         seconds = float(task.episode_seconds)
         register(
             id=env_id,
-            entry_point="duck_env.envs.duck_swim:DuckSwimV1Env",
-            vector_entry_point="duck_env.envs.duck_swim_vector:DuckSwimV1VectorEnv",
+            entry_point=f"duck_env.envs.duck_swim:{single}",
+            vector_entry_point=f"duck_env.envs.duck_swim_vector:{vector}",
             kwargs={"task": task, **({} if seconds == 30.0 else {"episode_seconds": seconds}),
                     **options},
             max_episode_steps=max(1, round(seconds / 0.02)),
@@ -118,7 +135,7 @@ ONBOARD = {"observation_mode": "onboard", "latency": True}
 # their rewards are the ground-truth envs' (read off the true state, whatever the
 # observation), so their thresholds are too
 ONBOARD_ENV_ID = register_task(SwimForward(), "duck_env/DuckSwimOnboard-v1",
-                               reward_threshold=REWARD_THRESHOLDS[ENV_ID], **ONBOARD)
+                               reward_threshold=REWARD_THRESHOLDS[ENV_ID_V1], **ONBOARD)
 ONBOARD_HEADING_ENV_ID = register_task(
     HoldHeading(), "duck_env/DuckHeadingOnboard-v1",
     reward_threshold=TASK_REWARD_THRESHOLDS["heading"], **ONBOARD)
@@ -128,7 +145,7 @@ ONBOARD_WAYPOINT_ENV_ID = register_task(
 ONBOARD_ENV_IDS = (ONBOARD_ENV_ID, ONBOARD_HEADING_ENV_ID, ONBOARD_WAYPOINT_ENV_ID)
 
 # every env duck_env registers
-ENV_IDS = (ENV_ID, ENV_ID_V0, HEADING_ENV_ID, WAYPOINT_ENV_ID, *ONBOARD_ENV_IDS)
+ENV_IDS = (ENV_ID, ENV_ID_V1, ENV_ID_V0, HEADING_ENV_ID, WAYPOINT_ENV_ID, *ONBOARD_ENV_IDS)
 
 
 def make(env_id: str = ENV_ID, **kwargs):
@@ -156,6 +173,8 @@ __all__ = [
     "WAYPOINT_ENV_ID",
     "ENV_ID",
     "ENV_ID_V0",
+    "ENV_ID_V1",
+    "ENV_ID_V2",
     "DuckConfig",
     "DuckSim",
     "HullConfig",

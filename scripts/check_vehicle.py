@@ -1,6 +1,7 @@
-"""Is DuckSwim-v1 a vehicle that could be built? Print the figures that say so.
+"""Is a DuckSwim vehicle one that could be built? Print the figures that say so.
 
-Two Markdown tables, both on the default v1 vehicle:
+Two Markdown tables, both on one vehicle: that of the env the ``--model`` gaits were
+trained on (v1's without one), or of the version ``--vehicle`` names:
 
 1. the paper's drive φ = 60° sin(2πt/t0), 30 s, torque-driven (the env and the
    SinusoidalPolicy) and prescribed (the rig), at t0 = 1 s and 2 s, also with every fin
@@ -12,6 +13,7 @@ Two Markdown tables, both on the default v1 vehicle:
    the servo's largest torque, speed and power against its limits.
 
     python scripts/check_vehicle.py --model agents/pretrained/ppo_duckswim_v1
+    python scripts/check_vehicle.py --vehicle v2 --limits-only     # DuckSwim-v2's vehicle
     python scripts/check_vehicle.py --timestep 0.0025 --limits-only   # a coarser step
     python scripts/check_vehicle.py --vehicle v0 --scales 1 --folding-only  # v0's fins
     python scripts/check_vehicle.py --env config.mechanism.fin_stall_law=viterna --limits-only
@@ -33,7 +35,7 @@ import duck_env
 from agents.evaluation.limits import HARSH_DRIVES, run_limits
 from agents.paper.experiment import run_metrics, run_prescribed, run_torque
 from agents.policies.loading import load_policy, trained_env
-from agents.training.settings import vehicle_from_assignments
+from agents.training.settings import VEHICLES, models_vehicle, vehicle_from_assignments
 from duck_env import DuckConfig
 
 
@@ -70,7 +72,7 @@ def trained_on(drive: str) -> tuple[str, dict]:
     """The env ``drive`` runs on and the options its observation needs: a policy folder's
     own (a heading or waypoint gait on its task, an onboard gait on its sensors),
     DuckSwim-v1 for the harsh drives."""
-    return (duck_env.ENV_ID, {}) if drive in HARSH_DRIVES else trained_env(drive)
+    return (duck_env.ENV_ID_V1, {}) if drive in HARSH_DRIVES else trained_env(drive)
 
 
 def limits_table(models: list[str], config: DuckConfig | None = None) -> str:
@@ -111,19 +113,17 @@ def main(argv: list[str] | None = None) -> None:
                         help="physics step (s) of the limits table (stops at 2x it)")
     parser.add_argument("--limits-only", action="store_true", help="skip the folding table")
     parser.add_argument("--folding-only", action="store_true", help="skip the limits table")
-    parser.add_argument("--vehicle", choices=("v1", "v0"), default="v1",
-                        help="the folding table's vehicle: DuckConfig() or DuckConfig.v0()")
+    parser.add_argument("--vehicle", choices=sorted(VEHICLES), default=None,
+                        help="the env version whose vehicle both tables run (default: the "
+                             "models' env's, else v1)")
     parser.add_argument("--env", action="append", default=[], metavar="config.KEY=VALUE",
                         help="a field of the vehicle, as duck-train's --env; repeatable")
     args = parser.parse_args(argv)
-    vehicle = vehicle_from_assignments(args.env)
     if args.folding_only and args.limits_only:
         parser.error("--folding-only and --limits-only exclude each other")
+    vehicle = vehicle_from_assignments(args.env, models_vehicle(args.model, args.vehicle))
     if not args.limits_only:
-        if args.vehicle == "v0" and args.env:
-            parser.error("--env changes the v1 vehicle; not with --vehicle v0")
-        base = vehicle if args.vehicle == "v1" else DuckConfig.v0()
-        print(folding_table(args.scales, args.periods, base))
+        print(folding_table(args.scales, args.periods, vehicle))
         print()
     if not args.folding_only:
         print(limits_table(args.model, at_timestep(args.timestep, vehicle)))

@@ -1,4 +1,4 @@
-"""Time-step convergence of DuckSwim-v1: 30-s distance vs physics time step.
+"""Time-step convergence of a DuckSwim vehicle: 30-s distance vs physics time step.
 
 Runs the paper's drive both ways (``torque``: the env with the SinusoidalPolicy;
 ``prescribed``: the rig of :mod:`duck_env.simulation.rigs`) at each period, and any trained gaits
@@ -11,8 +11,9 @@ v1's stops are as stiff as MuJoCo allows at the default step (time constant 2 ×
     python scripts/convergence_study.py --timesteps 0.00125 0.000625 0.0003125 \
         --model agents/pretrained/ppo_duckswim_v1
 
-``--env config.SECTION.FIELD=VALUE`` (``duck-train --env``'s syntax, repeatable) runs a
-changed vehicle (a gait trained on it, e.g.).
+The vehicle is that of the env the ``--model`` gaits were trained on (v1's without one);
+``--vehicle v1`` (or ``v0``, ``v2``) names it, and ``--env config.SECTION.FIELD=VALUE``
+(``duck-train --env``'s syntax, repeatable) changes it (a gait trained on it, e.g.).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import dataclasses
 from tqdm import tqdm
 
 from agents.paper.convergence import CONTROL_STEP, distance_at
-from agents.training.settings import vehicle_from_assignments
+from agents.training.settings import VEHICLES, models_vehicle, vehicle_from_assignments
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -37,9 +38,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--env", action="append", default=[], metavar="config.KEY=VALUE",
                         help="a field of the vehicle, as duck-train's --env; repeatable")
+    parser.add_argument("--vehicle", choices=sorted(VEHICLES), default=None,
+                        help="the env version whose vehicle runs (default: the models' "
+                             "env's, else v1)")
     args = parser.parse_args(argv)
 
-    base = vehicle_from_assignments(args.env)
+    base = vehicle_from_assignments(args.env, models_vehicle(args.model, args.vehicle))
     runs = [(drive, f"t0 = {p:g} s", p) for drive in ("torque", "prescribed")
             for p in args.periods] + [("model", m, m) for m in args.model]
     jobs = [(run, h) for run in runs for h in args.timesteps]

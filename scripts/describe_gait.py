@@ -24,7 +24,7 @@ OVERRIDE = 0.01  # |action − applied command| above this: the drive capped the
 
 
 def describe(path: str, seed: int = 0) -> str:
-    env = gym.make(duck_env.ENV_ID)
+    env = gym.make(duck_env.ENV_ID_V1)
     _, trace = rollout(env, load_policy(path, env), seed=seed, record=True)
     env.close()
     steady = slice(-STEADY_STEPS, None)

@@ -38,8 +38,11 @@ TASK_THRESHOLD = ("the lowest return at which every in-training evaluation (8 ep
                   "({passing_below} of the {passing} that passed), since the return does "
                   "not rank gaits by success{onboard}")
 THRESHOLD_NOTE = {
-    duck_env.ENV_ID: "the return of a 30-s episode at 1.5 × the paper's drive (8.625 m), "
-                     "read off the multi-seed benchmark ([training.md](../training.md))",
+    duck_env.ENV_ID_V1: "the return of a 30-s episode at 1.5 × the paper's drive (8.625 m), "
+                        "read off the multi-seed benchmark ([training.md](../training.md))",
+    duck_env.ENV_ID_V2: "the return of a 30-s episode at 1.5 × the paper's drive on the v2 "
+                        "vehicle (9.24 m), read off its multi-seed benchmark "
+                        "([benchmark_v2/](../benchmark_v2/summary.md))",
     duck_env.ENV_ID_V0: "the return of a 30-s episode at 1.5 × the paper's drive on the v0 "
                         "vehicle (1.868 m), read off its multi-seed benchmark "
                         "([benchmark_v0/](../benchmark_v0/summary.md))",
@@ -145,8 +148,10 @@ def env_page(env_id: str) -> str:
 def _shown(value: object) -> str:
     """An option's value as a table cell (a vehicle or task by its type, not its repr)."""
     if isinstance(value, DuckConfig):
-        return "`DuckConfig.v0()`" if value == DuckConfig.v0() else (
-            "`DuckConfig()`" if value == DuckConfig() else "a `DuckConfig`")
+        named = {"`DuckConfig()`": DuckConfig(), "`DuckConfig.v0()`": DuckConfig.v0(),
+                 "`DuckConfig.v2()`": DuckConfig.v2()}
+        return next((name for name, config in named.items() if value == config),
+                    "a `DuckConfig`")
     if isinstance(value, Task):
         return f"`{type(value).__name__}()`"
     return f"`{value!r}`"

@@ -148,7 +148,7 @@ def gait_distance(candidate: str, what: str | None, timestep: float,
     drag, back_emf = {"as released": (False, False), "trapezoidal back-EMF": (False, True),
                       "trapezoidal back-EMF and drag": (True, True)}[candidate]
     with _trapezoidal(drag, back_emf):
-        env = duck_env.make(duck_env.ENV_ID, reset_noise_scale=0.0, backend="numpy",
+        env = duck_env.make(duck_env.ENV_ID_V1, reset_noise_scale=0.0, backend="numpy",
                             episode_seconds=seconds,
                             config=dataclasses.replace(DuckConfig(), timestep=timestep))
         policy = (SinusoidalPolicy(env, period_s=1.0) if what is None

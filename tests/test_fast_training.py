@@ -206,12 +206,14 @@ def test_the_benchmark_command_end_to_end_on_a_tiny_configuration(tmp_path):
         assert np.isfinite(run["final"]["metric"]) and run["env_steps"] >= 2048
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary) == 2
-    # the open-loop baselines, scored as the gaits are (one 30-s episode here): the paper's
-    # drive at t0 = 1 s swims the README's 5.75 m, bang-bang every 0.1 s the issue's 8.50 m
+    # the open-loop baselines, scored as the gaits are (one 30-s episode here), on the
+    # default env, DuckSwim-v2: the paper's drive at t0 = 1 s swims the README's 6.16 m,
+    # bang-bang every 0.1 s 9.16 m in this seed's episode (mean 9.22, min 9.13 m over the 10 of
+    # docs/benchmark_v2, with their reset noise; on v1 5.75 and 8.50 m)
     baselines = {row["baseline"]: row["final"] for row in index["baselines"]}
     assert {"paper-t0-1", "paper-t0-2", "bang-bang"} <= set(baselines)
-    assert baselines["paper-t0-1"]["metric"] == pytest.approx(5.75, abs=0.01)
-    assert baselines["bang-bang"]["metric"] == pytest.approx(8.50, abs=0.01)
+    assert baselines["paper-t0-1"]["metric"] == pytest.approx(6.16, abs=0.01)
+    assert baselines["bang-bang"]["metric"] == pytest.approx(9.16, abs=0.01)
     assert baselines["paper-t0-2"]["metric"] < baselines["paper-t0-1"]["metric"]
     assert "Open-loop references" in (out / "summary.md").read_text()
     # a second call with the same folder runs nothing again, nor scores the baselines again
@@ -291,11 +293,12 @@ def test_the_forward_reward_telescopes_to_the_distance_swum():
 @pytest.mark.parametrize(("env_id", "folder", "group", "distance"), [
     ("duck_env/DuckSwim-v1", "benchmark", "PPO fast on DuckSwim-v1", 1.5 * 5.75),
     ("duck_env/DuckSwim-v0", "benchmark_v0", "PPO fast on DuckSwim-v0", 1.5 * 1.245),
+    ("duck_env/DuckSwim-v2", "benchmark_v2", "PPO fast on DuckSwim-v2", 1.5 * 6.159),
 ])
 def test_registered_reward_threshold_is_the_committed_benchmarks(env_id, folder, group,
                                                                  distance):
     """A forward env's reward_threshold is the return at 1.5× the paper's drive on its
-    vehicle read off its committed benchmark (docs/benchmark, docs/benchmark_v0), and that
+    vehicle read off its committed benchmark (docs/benchmark, _v0, _v2), and that
     return is the forward reward of that distance (50 per metre) less a control cost of at
     most 1e-3 × Σu² ≤ 1e-3 × 2 × 1500 = 3."""
     from pathlib import Path
@@ -368,8 +371,8 @@ def test_the_onboard_forward_env_shares_duckswims_reward_and_threshold():
 
     import duck_env
 
-    truth = gym.make(duck_env.ENV_ID)
-    onboard = gym.make(duck_env.ENV_ID, observation_mode="onboard")
+    truth = gym.make(duck_env.ENV_ID_V1)
+    onboard = gym.make(duck_env.ENV_ID_V1, observation_mode="onboard")
     truth.reset(seed=3)
     onboard.reset(seed=3)
     rng = np.random.default_rng(0)
@@ -377,7 +380,7 @@ def test_the_onboard_forward_env_shares_duckswims_reward_and_threshold():
         action = rng.uniform(-1, 1, 2)
         assert truth.step(action)[1] == onboard.step(action)[1]
     assert (gym.spec(duck_env.ONBOARD_ENV_ID).reward_threshold
-            == gym.spec(duck_env.ENV_ID).reward_threshold == 429.0)
+            == gym.spec(duck_env.ENV_ID_V1).reward_threshold == 429.0)
 
 
 def test_the_vectorized_learning_curve_iqm_is_rliables():

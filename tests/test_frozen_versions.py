@@ -2,11 +2,12 @@
 
 ``tests/data/v0_trajectory.json`` was recorded on the code before any v1 change, and
 ``tests/data/v1_trajectory.json`` on v1's code before the per-simulation parameter channel
-(currents, randomization; commit eea31ac), on both backends: the paper's drive and a
+(currents, randomization; commit eea31ac), and ``tests/data/v2_trajectory.json`` on v2's
+code as it was registered, on both backends: the paper's drive and a
 seeded random policy, 300 control steps each, from the env with its default arguments and
 reset seed 0. Floats are stored as ``float.hex`` so the comparison is exact. Regenerate
 only for a deliberate, documented change of that version:
-``python tests/test_frozen_versions.py v0`` (or ``v1``).
+``python tests/test_frozen_versions.py v0`` (or ``v1``, ``v2``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ STEPS = 300
 # info entries recorded per version (v1 renamed v0's fin_force and stop_force)
 INFO_KEYS = {"v0": ("fin_force", "stop_force", "power"),
              "v1": ("fin_thrust", "stop_torque", "power", "electrical_power")}
+INFO_KEYS["v2"] = INFO_KEYS["v1"]
 
 
 def trajectory(version: str, backend: str, policy: str) -> dict[str, list[str]]:
@@ -51,7 +53,7 @@ def trajectory(version: str, backend: str, policy: str) -> dict[str, list[str]]:
 @pytest.mark.filterwarnings("ignore:.*is out of date")
 @pytest.mark.parametrize("policy", ["sinusoid", "random"])
 @pytest.mark.parametrize("backend", ["c", "numpy"])
-@pytest.mark.parametrize("version", ["v0", "v1"])
+@pytest.mark.parametrize("version", ["v0", "v1", "v2"])
 def test_version_reproduces_its_stored_trajectory_bit_for_bit(version, backend, policy):
     """Version contract (Gymnasium's): a registered env version never changes its results.
     For v1 this also checks that still water and nominal coefficients on the parameter

@@ -17,7 +17,7 @@ from duck_env.envs.resolution import ResolutionCheck
 
 
 def _episode(policy_of, seconds: float = 30.0, policy=None) -> tuple[dict, int]:
-    env = ResolutionCheck(duck_env.make(duck_env.ENV_ID, reset_noise_scale=0.0,
+    env = ResolutionCheck(duck_env.make(duck_env.ENV_ID_V1, reset_noise_scale=0.0,
                                         episode_seconds=seconds), policy=policy)
     policy = policy_of(env)
     observation, _ = env.reset(seed=0)
@@ -66,7 +66,7 @@ def test_a_feedback_policy_in_closed_loop_is_the_convergence_study():
     half_step = dataclasses.replace(DuckConfig(), timestep=DuckConfig().timestep / 2)
     changes = {}
     for label, folder in GAITS[::2]:  # PPO default, CMA-ES stroke
-        probe = duck_env.make(duck_env.ENV_ID)
+        probe = duck_env.make(duck_env.ENV_ID_V1)
         policy = load_policy(folder, probe)
         probe.close()
         info, flagged = _episode(lambda env, policy=policy: policy, policy=policy)
@@ -78,7 +78,7 @@ def test_a_feedback_policy_in_closed_loop_is_the_convergence_study():
 
 
 def test_bad_arguments_name_the_problem():
-    env = duck_env.make(duck_env.ENV_ID)
+    env = duck_env.make(duck_env.ENV_ID_V1)
     with pytest.raises(ValueError, match="bound must be a number > 0"):
         ResolutionCheck(env, bound=0.0)
     with pytest.raises(ValueError, match="wraps a DuckSwim single env"):
@@ -99,7 +99,7 @@ def test_the_closed_loop_shadow_keeps_the_envs_control_step_and_wrappers():
             self.seen = observation
             return np.zeros(2), state
 
-    base = duck_env.make(duck_env.ENV_ID, frame_skip=8, reset_noise_scale=0.0)
+    base = duck_env.make(duck_env.ENV_ID_V1, frame_skip=8, reset_noise_scale=0.0)
     env = TransformObservation(base, lambda o: 2.0 * o, base.observation_space)
     policy = Scaled()
     checked = ResolutionCheck(env, policy=policy)

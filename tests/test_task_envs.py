@@ -172,7 +172,7 @@ def test_randomization_draws_within_ranges_reproducibly_and_per_vehicle():
     and the reset info, repeat under the same seed, and differ per sub-env of the native
     vector env, each sub-env matching the single env of its seed bit for bit."""
     ranges = Randomization()
-    env = gym.make(duck_env.ENV_ID, randomize=True)
+    env = gym.make(duck_env.ENV_ID_V1, randomize=True)
     first = env.reset(seed=3)[1]
     again = env.reset(seed=3)[1]
     for key in ("water_density", "drag_scale", "added_mass_scale", "supply_voltage",
@@ -191,7 +191,7 @@ def test_randomization_draws_within_ranges_reproducibly_and_per_vehicle():
     for _ in range(5):
         obs, *_ = venv.step(actions)
     for i in range(3):
-        single = gym.make(duck_env.ENV_ID, randomize=True)
+        single = gym.make(duck_env.ENV_ID_V1, randomize=True)
         _, single_info = single.reset(seed=7 + i)
         assert single_info["drag_scale"] == info["drag_scale"][i]
         for _ in range(5):

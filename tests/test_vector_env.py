@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 from conftest import ENV_ID
 
-from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv, DuckSwimVectorEnv
+import duck_env
+from duck_env.envs.duck_swim_vector import (
+    DuckSwimV1VectorEnv,
+    DuckSwimV2VectorEnv,
+    DuckSwimVectorEnv,
+)
 from duck_env.tasks import ReachWaypoint, Task
 
 INFO_KEYS = ("fin_thrust", "stop_torque", "power", "hull_drag", "x_position", "time", "fin_angle",
@@ -22,7 +27,8 @@ def _single_envs(n: int, **kwargs):
 
 
 @pytest.mark.parametrize(("env_id", "kind"), [("duck_env/DuckSwim-v1", DuckSwimV1VectorEnv),
-                                              ("duck_env/DuckSwim-v0", DuckSwimVectorEnv)])
+                                              ("duck_env/DuckSwim-v0", DuckSwimVectorEnv),
+                                              ("duck_env/DuckSwim-v2", DuckSwimV2VectorEnv)])
 def test_make_vec_returns_native_vector_env(env_id, kind):
     """Registration contract: vector_entry_point gives the batched VectorEnv."""
     venv = gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point")
@@ -108,7 +114,7 @@ def test_sb3_adapter_matches_dummy_vec_env():
     from agents.training.native_vec_env import DuckSwimSB3VecEnv
 
     n = 3
-    reference = DummyVecEnv([lambda: gym.make(ENV_ID, episode_seconds=0.5)] * n)
+    reference = DummyVecEnv([lambda: gym.make(duck_env.ENV_ID, episode_seconds=0.5)] * n)
     native = DuckSwimSB3VecEnv(n, episode_seconds=0.5)
     reference.seed(3)
     native.seed(3)

@@ -82,7 +82,7 @@ def score_baselines(env_ids: list[str], episodes: int = 10,
 def searched_env(folder: Path) -> str:
     """The env an open-loop stroke folder was searched on (its stroke.json's record)."""
     search = json.loads((folder / "stroke.json").read_text()).get("info", {}).get("search", {})
-    return search.get("env_id", duck_env.ENV_ID)
+    return search.get("env_id", duck_env.ENV_ID_V1)
 
 
 def gait_figures(env_id: str, policy: PolicySource, env_kwargs: dict[str, Any],

@@ -18,8 +18,9 @@ from agents.evaluation.tasks import judged_by_task
 PAPER_DRIVE_DISTANCE = 5.75  # m
 THRESHOLD = 1.5 * PAPER_DRIVE_DISTANCE  # 8.625 m
 # the paper's drive at t0 = 1 s on each env version's vehicle (m in 30 s): v0's swims
-# 1.245 m (docs/v0.md, duck-evaluate --env-id duck_env/DuckSwim-v0)
-PAPER_DRIVE_DISTANCES = {0: 1.245, 1: PAPER_DRIVE_DISTANCE}
+# 1.245 m (docs/v0.md, duck-evaluate --env-id duck_env/DuckSwim-v0), v2's 6.159 m
+# (agents.paper.experiment.run_torque(1.0, config=DuckConfig.v2()); tested)
+PAPER_DRIVE_DISTANCES = {0: 1.245, 1: PAPER_DRIVE_DISTANCE, 2: 6.159}
 TASK_PASS_RATE = 0.9  # a task gait passes 18 of 20 episodes (the training issue's bar)
 TASK_EVAL_EPISODES = 8  # per in-training evaluation of a task run: one draw is noisy
 
@@ -106,7 +107,7 @@ SETTINGS: dict[str, Setting] = {
     "td3": Setting("TD3 (zoo MuJoCo settings, 150 s)", "td3", None, OFF_POLICY_BUDGET),
     # the energy task's documented command (duck-train --preset energy), from scratch
     "ppo-energy": Setting(
-        "PPO energy preset", "ppo", "energy", env_id=duck_env.ENV_ID,
+        "PPO energy preset", "ppo", "energy", env_id=duck_env.ENV_ID_V1,
         task="energy (DuckSwim-v1, energy_cost_weight 0.05)",
         goal=Goal("30-s distance", "m", 9.0, max_cost_of_transport=6.5)),
     # the task chain of scripts/task_gaits.py: the fast preset from a clone of the

@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--env-id", default=duck_env.ENV_ID,
                         choices=forward_env_ids(),
                         help=f"registered env to evaluate on (default {duck_env.ENV_ID}; the "
-                             "committed v0 gait needs duck_env/DuckSwim-v0)")
+                             "committed v1 gaits were trained on duck_env/DuckSwim-v1, "
+                             "the v0 gait on duck_env/DuckSwim-v0)")
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
                         help="env kwarg, e.g. ctrl_cost_weight=0.01 or config.rho=1025")
     args = parser.parse_args(argv)

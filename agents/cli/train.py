@@ -1,12 +1,13 @@
-"""``duck-train``: train a DuckSwim gait (v1 by default) with PPO (default), SAC or TD3, then
+"""``duck-train``: train a DuckSwim gait (v2 by default) with PPO (default), SAC or TD3, then
 compare it with the paper's drive (t0 = 1 s).
 
 PPO's defaults are the ``fast`` preset (``agents/training/presets.py``: 64 native envs ×
-64 steps, KL-adaptive learning rate, 400k steps); ``--preset zoo`` gives rl-baselines3-zoo's
-PPO Swimmer settings (4 envs × 1024 steps, gamma 0.9999, 1 M steps). Precedence: preset <
-``--config`` YAML < flags < ``--hp`` / ``--env`` / ``--set``. Examples::
+64 steps, KL-adaptive learning rate, 400k steps; 1 M on DuckSwim-v2); ``--preset zoo``
+gives rl-baselines3-zoo's PPO Swimmer settings (4 envs × 1024 steps, gamma 0.9999, 1 M
+steps). Precedence: preset < the env's < ``--config`` YAML < flags < ``--hp`` / ``--env`` /
+``--set``. Examples::
 
-    duck-train                                         # 400k PPO steps, the fast preset
+    duck-train                                         # the fast preset on DuckSwim-v2, 1 M steps
     duck-train --preset zoo                            # the zoo's Swimmer settings, 1 M steps
     duck-train --preset energy                         # the energy task, 2.4 M steps
     DUCK_ENV_BACKEND=numpy duck-train                  # on the NumPy reference path
@@ -15,6 +16,7 @@ PPO Swimmer settings (4 envs × 1024 steps, gamma 0.9999, 1 M steps). Precedence
     duck-train --env ctrl_cost_weight=0.01 --env config.mechanism.torque_limit=1.5
     duck-train --set clock_period=0.5                  # add a fixed sin/cos clock input
     duck-train --env energy_cost_weight=0.08           # trade speed for cost of transport
+    duck-train --env-id duck_env/DuckSwim-v1           # v1's fin law (the committed gaits')
     duck-train --env-id duck_env/DuckSwim-v0           # the original v0 vehicle
     duck-train --resume runs/ppo_duckswim_v1_seed0_...  # continue a killed run
     duck-train --print-config > my.yaml; duck-train --config my.yaml
@@ -49,7 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "options (duck-train --engine rllib --help)")
     parser.add_argument("--config", type=Path, default=None, help="YAML file of settings")
     parser.add_argument("--env-id", default=None,
-                        help="registered env (default duck_env/DuckSwim-v1; "
+                        help="registered env (default duck_env/DuckSwim-v2; "
+                             "duck_env/DuckSwim-v1 for v1's fin law, the committed gaits', "
                              "duck_env/DuckSwim-v0 for the original release)")
     parser.add_argument("--total-timesteps", type=int, default=None)
     parser.add_argument("--seed", type=int, default=None)

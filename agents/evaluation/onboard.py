@@ -56,7 +56,7 @@ def gait_of(folder: str | Path) -> Gait:
     # the run's vector-env options (num_threads) do not apply to the single envs here
     kwargs = {key: value for key, value in (config.get("env_kwargs") or {}).items()
               if key not in VECTOR_ONLY_OPTIONS}
-    return Gait(name, str(folder), config.get("env_id", duck_env.ENV_ID), kwargs)
+    return Gait(name, str(folder), config.get("env_id", duck_env.ENV_ID_V1), kwargs)
 
 
 def condition_kwargs(env_kwargs: dict[str, Any], env_id: str, condition: str,

@@ -50,7 +50,7 @@ def stroke_distance(name: str, config: DuckConfig, seconds: float = 30.0) -> flo
     """Hull x displacement (m) after ``seconds`` on DuckSwim-v1 with vehicle ``config``
     under the open-loop stress stroke ``name`` (:data:`STRESS_STROKES`), no reset noise;
     ``RuntimeError`` if the simulation diverged."""
-    env = duck_env.make(duck_env.ENV_ID, config=config, reset_noise_scale=0.0,
+    env = duck_env.make(duck_env.ENV_ID_V1, config=config, reset_noise_scale=0.0,
                         episode_seconds=seconds)
     summary, _ = rollout(env, STRESS_STROKES[name](env.unwrapped.dt), seed=0)
     env.close()
@@ -78,7 +78,7 @@ def distance_at(kind: str, what: float | str, config: DuckConfig, seconds: float
     if kind == "prescribed":
         trace = run_prescribed(float(what), config=config, seconds=seconds)
         return float(trace.x[-1] - trace.x[0])
-    env_id, observation = trained_env(what) if kind == "model" else (duck_env.ENV_ID, {})
+    env_id, observation = trained_env(what) if kind == "model" else (duck_env.ENV_ID_V1, {})
     task = duck_env.task_of(env_id)
     # a task registered with its own episode (the waypoint's 60 s) keeps it
     registered = "episode_seconds" in gym.spec(env_id).kwargs

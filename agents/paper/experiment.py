@@ -180,7 +180,7 @@ def run_torque(
 ) -> Trace:
     """Run ``DuckSwim-v1`` (``config``: its vehicle) with the :class:`SinusoidalPolicy`, no
     reset noise; the trace."""
-    env = duck_env.make(duck_env.ENV_ID, config=config, episode_seconds=seconds,
+    env = duck_env.make(duck_env.ENV_ID_V1, config=config, episode_seconds=seconds,
                    reset_noise_scale=0.0)
     policy = SinusoidalPolicy(env.unwrapped, amplitude_deg=amplitude_deg, period_s=period)
     recorder = SubstepRecorder(reference=lambda t: policy.reference(t)[0])

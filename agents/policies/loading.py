@@ -259,8 +259,8 @@ def trained_env(folder: str | Path) -> tuple[str, dict]:
     options of its ``env_kwargs`` that shape its observation (an onboard gait's)."""
     config = Path(folder) / "config.yaml"
     if not config.exists():
-        return duck_env.ENV_ID, {}
+        return duck_env.ENV_ID_V1, {}
     loaded = yaml.safe_load(config.read_text()) or {}
     kwargs = loaded.get("env_kwargs") or {}
-    return (loaded.get("env_id", duck_env.ENV_ID),
+    return (loaded.get("env_id", duck_env.ENV_ID_V1),
             {key: kwargs[key] for key in OBSERVATION_OPTIONS if key in kwargs})

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from duck_env.vehicle import config
+
 
 @dataclass(frozen=True)
 class Source:
@@ -76,12 +78,9 @@ PELLETIER_MUELLER_PLATES: dict[float, dict[float, tuple[float, float]]] = {
     1.0: {10.0: (0.25, 0.06), 15.0: (0.50, 0.15), 20.0: (0.70, 0.28), 25.0: (0.85, 0.42)},
     2.0: {10.0: (0.50, 0.08), 15.0: (0.70, 0.18), 20.0: (0.75, 0.28), 25.0: (0.67, 0.33)},
 }
-# The plate law fitted to the AR-2 plate (a candidate for a future env version, options of
-# v1's mechanism): the attached slope at 10° and 15°, then Viterna & Corrigan's post-stall
-# law from the stall angle fitted at 20° and 25° (scripts/model_variants.py fits both;
-# tests/test_post_stall.py checks these are its fits)
-AR2_FITTED_PLATE_LAW = {"fin_lift_slope": 2.63, "fin_stall_law": "viterna",
-                        "fin_stall_angle": 16.0}
+# The plate law fitted to the AR-2 plate, DuckSwim-v2's (defined with the vehicle it sets;
+# tests/test_post_stall.py checks it is scripts/model_variants.py's fit)
+AR2_FITTED_PLATE_LAW = dict(config.AR2_FITTED_PLATE_LAW)
 # "the lower aspect ratio stalls later (about 25–28° against about 20°)": (low, high) in
 # degrees; the tabulated angles are 5° apart
 PELLETIER_MUELLER_STALL: dict[float, tuple[float, float]] = {1.0: (25.0, 28.0),

@@ -370,7 +370,7 @@ def fin_pair_strokes(period: float, *, cycles: int = 6, amplitude_deg: float = 6
     if cycles < 1:
         raise ValueError(f"cycles must be >= 1, got {cycles}")
     config = replace(DuckConfig(), hull_fixed=True)
-    env = duck_env.make(duck_env.ENV_ID, config=config, episode_seconds=(cycles + 1) * period,
+    env = duck_env.make(duck_env.ENV_ID_V1, config=config, episode_seconds=(cycles + 1) * period,
                         reset_noise_scale=0.0, backend=backend)
     policy = SinusoidalPolicy(env.unwrapped, amplitude_deg=amplitude_deg, period_s=period)
     recorder = SubstepRecorder()

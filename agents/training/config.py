@@ -22,8 +22,8 @@ The run is described by one nested config (a dict, written to ``<run>/config.yam
   rate).
 
 PPO's defaults are the ``fast`` preset (64 envs × 64 steps, KL-adaptive learning rate,
-400k steps); ``preset: zoo`` gives rl-baselines3-zoo's PPO Swimmer settings, the defaults
-before (4 envs × 1024 steps, gamma 0.9999, 1 M steps).
+400k steps; 1 M on DuckSwim-v2); ``preset: zoo`` gives rl-baselines3-zoo's PPO Swimmer
+settings, the defaults before (4 envs × 1024 steps, gamma 0.9999, 1 M steps).
 
 Its resolution (:func:`resolve_config`): the algorithm's defaults < the env's
 (:func:`task_defaults`) < a YAML file < overrides < ``a.b=v`` assignments.
@@ -44,7 +44,7 @@ import numpy as np
 import yaml
 
 import duck_env
-from agents.training.presets import DEFAULT_PRESET
+from agents.training.presets import DEFAULT_PRESET, VERSION_BUDGETS
 from agents.training.presets import preset as preset_fragment
 from agents.training.run_files import MODEL_FILE
 from agents.training.settings import (
@@ -155,14 +155,21 @@ def task_defaults(env_id: str, algo_defaults: dict[str, Any]) -> dict[str, Any]:
     training hints (:meth:`duck_env.tasks.Task.training_hyperparams`; on the heading and
     waypoint tasks, whose rewards are dense and episodes long, a 2-s horizon, gamma 0.99,
     learns in 1 M steps where the forward task's 0.9999 did not: docs/tasks.md), those
-    the algorithm takes. None for an env that is not duck_env's."""
+    the algorithm takes; and the PPO preset's budget on the env's vehicle where it has one
+    of its own (:data:`agents.training.presets.VERSION_BUDGETS`). None for an env that is
+    not duck_env's."""
     try:
         task = duck_env.task_of(env_id)
     except (gym.error.Error, AttributeError):
         return {}
     hints = {key: value for key, value in task.training_hyperparams().items()
              if key in algo_defaults.get("hyperparams", {})}
-    return {"hyperparams": hints} if hints else {}
+    defaults: dict[str, Any] = {"hyperparams": hints} if hints else {}
+    budget = VERSION_BUDGETS.get(algo_defaults.get("preset"), {}).get(
+        duck_env.version_of(env_id).number)
+    if budget is not None:
+        defaults["total_timesteps"] = budget
+    return defaults
 
 
 def resolve_config(

@@ -8,7 +8,8 @@
   :class:`agents.training.callbacks.KLAdaptiveLearningRate`), gamma 0.99, gae_lambda 0.95,
   max grad norm 1.0; the envs' first episodes are cut at staggered lengths so their resets
   never fall in one update (legged_gym's random initial episode length); one evaluation
-  episode every 20k steps, in a worker process beside training; 400k steps.
+  episode every 20k steps, in a worker process beside training; 400k steps, 1 M on
+  DuckSwim-v2's vehicle (:data:`VERSION_BUDGETS`).
   Chosen by measurement (docs/training.md, the settings tried and rejected).
 * ``energy``: the energy task, ≥ 9 m at ≤ 6.5 J/m on 4 of 5 seeds (docs/training.md):
   ``fast`` with gamma 0.995 for 2.4 M steps, the env paying 0.05 per W of the servos'
@@ -52,6 +53,13 @@ _FAST: dict[str, Any] = {
         "clip_range": 0.2,
     },
 }
+
+# A preset's budget (env steps) on an env version's vehicle, where it is not the preset's
+# own: on v1's fin law the fast preset's 400k steps took 5 of 5 seeds past 1.5 x the
+# paper's drive (docs/benchmark); on v2's, whose fins push less off the power stroke, 400k
+# took 2 of 5 there and 1 M 4 of 5 (docs/fitted_law.md, docs/benchmark_v2). Applied as the
+# env's default, so a file or a flag still wins.
+VERSION_BUDGETS: dict[str, dict[int, int]] = {"fast": {2: 1_000_000}}
 
 PRESETS: dict[str, dict[str, Any]] = {
     "fast": _FAST,

@@ -416,12 +416,37 @@ def final_evaluation(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
         env_kwargs=build_env_kwargs(config["env_kwargs"], single=True), env_id=config["env_id"],
         names=[f"{config['algo'].upper()} (best)", None],
     )
+    results["resolution"] = _resolution(run_dir, config)
     baseline = results["policies"][1]["stats"]["distance"]["mean"]
     plot_learning_curve(read_eval_log(run_dir / EVAL_LOG), run_dir / "learning_curve.png",
                         baseline_distance=baseline,
                         title=f"{config['algo'].upper()} on {config['env_id'].split('/')[-1]}, "
                               f"seed {config['seed']}")
     return results
+
+
+def _resolution(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """The gait's change per halving of the physics step over one episode
+    (:func:`agents.evaluation.resolution.check_resolution`), printed and added to
+    ``eval/results.md`` and ``results.json``: a gait can be rewarded for an integration
+    error, and this says so before anyone quotes its distance."""
+    from agents.evaluation.report import json_safe
+    from agents.evaluation.resolution import check_resolution
+    from agents.policies.loading import load_policy
+
+    env_kwargs = build_env_kwargs(config["env_kwargs"], single=True)
+    env = duck_env.make(config["env_id"], **env_kwargs)
+    policy = load_policy(run_dir / "best", env)
+    env.close()
+    resolution = check_resolution(config["env_id"], policy, env_kwargs)
+    print(f"\n{resolution.describe()}")
+    out = run_dir / "eval"
+    with open(out / "results.md", "a") as handle:
+        handle.write(f"\n{resolution.describe()}\n")
+    saved = json.loads((out / "results.json").read_text())
+    saved["resolution"] = resolution.as_dict()
+    (out / "results.json").write_text(json.dumps(json_safe(saved), indent=2))
+    return resolution.as_dict()
 
 
 def export_policy(run_dir: Path, dest: Path) -> None:

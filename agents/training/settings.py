@@ -72,15 +72,55 @@ def build_env_kwargs(env_kwargs: dict[str, Any], *, single: bool = False) -> dic
     return kwargs
 
 
-def vehicle_from_assignments(items: list[str]) -> DuckConfig:
+VEHICLES = {"v0": DuckConfig.v0, "v1": DuckConfig, "v2": DuckConfig.v2}
+
+
+def vehicle_from_assignments(items: list[str], base: DuckConfig | None = None) -> DuckConfig:
     """The vehicle that ``config.*=VALUE`` assignments (``duck-train --env``'s syntax, e.g.
-    ``config.mechanism.fin_stall_law=viterna``) make of the default one; ``ValueError``
-    for an assignment outside ``config`` (and DuckConfig's own for a bad field)."""
+    ``config.mechanism.fin_stall_law=viterna``) make of ``base`` (default: v1's,
+    ``DuckConfig()``); ``ValueError`` for an assignment outside ``config`` (and
+    DuckConfig's own for a bad field)."""
     tree: dict = {}
     for text in items:
         path, value = parse_assignment(text)
         if path[0] != "config" or len(path) < 2:
             raise ValueError(f"expected config.<section>.<field>=VALUE, got {text!r}")
         set_path(tree, path, value)
-    return build_env_kwargs(tree).get("config", DuckConfig())
+    base = DuckConfig() if base is None else base
+    changes = build_env_kwargs(tree).get("config")
+    if changes is None:
+        return base
+    return _replaced(base, {"config": tree["config"]}["config"])
+
+
+def _replaced(config: Any, changes: dict) -> Any:
+    """``config`` (a dataclass) with the nested ``changes`` applied (checked by its own
+    ``__post_init__``)."""
+    import dataclasses
+
+    fields = {}
+    for key, value in changes.items():
+        current = getattr(config, key)
+        fields[key] = _replaced(current, value) if isinstance(value, dict) \
+            and dataclasses.is_dataclass(current) else value
+    return dataclasses.replace(config, **fields)
+
+
+def models_vehicle(models: list[str], name: str | None = None) -> DuckConfig:
+    """The vehicle a check of policy folders ``models`` runs on: version ``name``'s
+    (``"v0"``, ``"v1"``, ``"v2"``), else the default vehicle of the env the models were
+    trained on (their ``config.yaml``'s ``env_id``), else v1's; ``ValueError`` if the
+    models come from envs of different vehicles and no ``name`` says which."""
+    import duck_env
+    from agents.policies.loading import trained_env
+
+    if name is not None:
+        if name not in VEHICLES:
+            raise ValueError(f"vehicle must be one of {sorted(VEHICLES)}, got {name!r}")
+        return VEHICLES[name]()
+    vehicles = {duck_env.version_of(trained_env(m)[0]).default_config() for m in models}
+    if len(vehicles) > 1:
+        raise ValueError("the models were trained on envs of different vehicles: check them "
+                         "one vehicle at a time, or name one with --vehicle")
+    return vehicles.pop() if vehicles else DuckConfig()
 

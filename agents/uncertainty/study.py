@@ -189,7 +189,7 @@ def headline_numbers(config: DuckConfig, gaits: Sequence[tuple[str, str]] = GAIT
         metrics = run_metrics(run_torque(period, config=config), period, config)
         out[f"drive {period:g} s distance"] = metrics.distance
         out[f"drive {period:g} s folded"] = metrics.recovery_folded_fraction
-    env = duck_env.make(duck_env.ENV_ID, config=config)
+    env = duck_env.make(duck_env.ENV_ID_V1, config=config)
     try:
         for label, folder in gaits:
             key = str(folder)

@@ -21,6 +21,7 @@ from duck_env.envs.options import (  # noqa: F401 (CONTROL_STEP: its import path
     RENDER_MODES,
     V0,
     V1,
+    V2,
     EnvOptions,
     EnvVersion,
 )
@@ -154,6 +155,8 @@ class DuckSwimEnv(EpisodeViews, gym.Env, utils.EzPickle):
 
     ## Version History
     * v1: a buildable vehicle, :class:`DuckSwimV1Env` (``duck_env/DuckSwim-v1``).
+    * v2: v1's vehicle with the fin's plate law fitted to measured plates,
+      :class:`DuckSwimV2Env` (``duck_env/DuckSwim-v2``).
     * v0: initial release; kept unchanged bit for bit (``DuckConfig.v0()``).
     """
 
@@ -366,6 +369,30 @@ class DuckSwimV1Env(DuckSwimEnv):
     """
 
     version = V1
+
+
+class DuckSwimV2Env(DuckSwimV1Env):
+    r"""``DuckSwim-v2``: ``DuckSwim-v1`` with a fin plate law fitted to measured plates.
+
+    Everything of :class:`DuckSwimV1Env` holds (options, observation, action, reward,
+    ``info``), except the default vehicle, ``config=DuckConfig.v2()``: the fin's attached
+    lift slope is 2.63/rad (v1: the lifting-line 3.49/rad), and from a stall angle of 16°
+    on Viterna & Corrigan's post-stall normal force C_D90(sin α + K cot α) replaces v1's
+    broadside cap (``duck_env.vehicle.config.AR2_FITTED_PLATE_LAW``). Both are fitted to
+    Pelletier & Mueller's aspect-ratio-2 flat plate at Re 1.4e5 (J. Aircraft 37:825, 2000):
+    the env fin's normal force is within 5.6 % of it at 10-25°, where v1's is 25-61 %
+    above it, and within -8.7 to +0.8 % of Lindenburg's deep-stall model at 25-90°, where
+    v1's cap is up to 50 % above (``duck-tank``, ``docs/validation.md``).
+
+    ## Version History
+    * v2: the fitted plate law. The paper's drive swims 7 % further (6.16 m in 30 s at
+      t0 = 1 s, against v1's 5.75 m); the fins' fold timing is unchanged; v1's committed
+      gaits do not carry over (``docs/fitted_law.md``).
+    * v1: a buildable vehicle (:class:`DuckSwimV1Env`, still registered, unchanged).
+    * v0: initial release (:class:`DuckSwimEnv`).
+    """
+
+    version = V2
 
 
 def episode_steps(env_id: str, kwargs: dict[str, Any]) -> int:

@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 
 from duck_env.envs.episode import EpisodeCore, EpisodeViews
 from duck_env.envs.guard import CallGuard
-from duck_env.envs.options import V0, V1, EnvOptions, EnvVersion
+from duck_env.envs.options import V0, V1, V2, EnvOptions, EnvVersion
 from duck_env.simulation.batch import BatchDuckSim
 from duck_env.simulation.cpus import available_cpus
 
@@ -281,3 +281,10 @@ class DuckSwimV1VectorEnv(DuckSwimVectorEnv):
     (v1's defaults and ``info`` names; otherwise as :class:`DuckSwimVectorEnv`)."""
 
     version = V1
+
+
+class DuckSwimV2VectorEnv(DuckSwimVectorEnv):
+    """``num_envs`` copies of :class:`~duck_env.envs.duck_swim.DuckSwimV2Env` in one process
+    (v2's defaults; otherwise as :class:`DuckSwimV1VectorEnv`)."""
+
+    version = V2

@@ -42,7 +42,7 @@ class EnvVersion:
     """What one version of the env takes, defaults to and reports.
 
     Attributes:
-        number: 0 or 1, as in the env id.
+        number: 0, 1 or 2, as in the env id.
         default_config: the vehicle when ``config`` is not given.
         default_frame_skip: substeps per control step of a config, when ``frame_skip``
             is not given.
@@ -51,7 +51,8 @@ class EnvVersion:
         reports_electrical_power: ``info["electrical_power"]`` (W) and the energy cost.
         reports_water: the reset ``info`` reports the episode's water and supply.
         info_names: the names of the recorded ``info`` entries (``"v0"``: ``fin_force``,
-            ``stop_force``; ``"v1"``: ``fin_thrust``, ``stop_torque``, the servo's).
+            ``stop_force``; ``"v1"`` (also v2's): ``fin_thrust``, ``stop_torque``, the
+            servo's).
         planar_info: ``info`` also has ``y_velocity`` and ``distance_from_origin``.
     """
 
@@ -84,32 +85,32 @@ class EnvOptions:
     Attributes:
         config: the vehicle (:class:`~duck_env.vehicle.config.DuckConfig`, or a nested dict
             of its fields as a YAML file gives); default: the version's.
-        frame_skip: physics substeps per control step (1 to 2³¹−1); default: v0 4, v1 as
-            many as make a 20-ms control step.
+        frame_skip: physics substeps per control step (1 to 2³¹−1); default: v0 4, v1 and v2
+            as many as make a 20-ms control step.
         episode_seconds: simulated time (s, > 0) after which the episode is truncated.
         forward_reward_weight: reward per m/s of the hull along world x (finite).
         ctrl_cost_weight: cost per Σ action² (finite).
-        energy_cost_weight: cost per W of the servos' electrical power (≥ 0; v1 only).
+        energy_cost_weight: cost per W of the servos' electrical power (≥ 0; not v0).
         reset_noise_scale: uniform start noise on the shaft angles (rad) and all joint
-            velocities (m/s or rad/s), in [0, 1]; default v0 0.01, v1 1e-3.
+            velocities (m/s or rad/s), in [0, 1]; default v0 0.01, v1 and v2 1e-3.
         exclude_current_positions_from_observation: leave the hull's x, y, z out of the
             observation.
-        task: a :class:`~duck_env.tasks.Task` (v1 only; default: ``SwimForward`` of the
+        task: a :class:`~duck_env.tasks.Task` (not v0; default: ``SwimForward`` of the
             three weights, which must then stay at their defaults).
-        task_weights: the task's reward weights to change (v1 only): a mapping of its
+        task_weights: the task's reward weights to change (not v0): a mapping of its
             ``*_weight`` fields to values, e.g. ``{"heading_weight": 3.0}`` on the heading
             task, checked as the task checks them (``Task.with_weights``); a config file
             or ``duck-train --env task_weights.heading_weight=3`` can give it.
-        randomize: domain randomization (v1 only): ``True``, a dict of
+        randomize: domain randomization (not v0): ``True``, a dict of
             :class:`~duck_env.vehicle.randomization.Randomization` fields, or one.
         backend: ``"c"``, ``"numpy"`` or ``"auto"``; default ``DUCK_ENV_BACKEND``.
         render_mode: ``None``, ``"human"`` or ``"rgb_array"`` (single env only).
         width, height: rendered frame size (pixels, ≥ 1).
         camera_name: a camera of the model, or ``None`` for the tracking camera.
         observation_mode: ``"ground_truth"`` (the simulator's state), ``"onboard"``
-            (v1 only: what the vehicle's sensors read, with their noise; no linear
+            (not v0: what the vehicle's sensors read, with their noise; no linear
             velocity, no fin angles, no position; see ``docs/onboard.md``) or
-            ``"sensed_truth"`` (v1 only: the ground-truth entries through the onboard
+            ``"sensed_truth"`` (not v0: the ground-truth entries through the onboard
             sensors' errors and delays, for running a ground-truth gait as on a vehicle).
         sensors: the onboard sensors (onboard and sensed_truth): a
             :class:`~duck_env.sensing.SensorSuite`, a dict of its fields, or ``None`` for
@@ -330,3 +331,5 @@ V1 = EnvVersion(
     default_reset_noise_scale=1e-3, options=ALL_OPTIONS,
     reports_electrical_power=True, reports_water=True, info_names="v1", planar_info=True,
 )
+# v2: v1 with the fin's plate law fitted to measured plates (DuckConfig.v2); all else v1's
+V2 = dataclasses.replace(V1, number=2, default_config=DuckConfig.v2)

@@ -12,6 +12,8 @@ Invalid values raise :class:`ValueError` naming the field and its allowed range.
 envelope, fins modelled as hinged plates (circulation at the quarter chord, stall, the
 pair's shared added mass), stops that hold. ``DuckConfig.v0()`` is the vehicle of
 ``DuckSwim-v0``, kept bit for bit (an ideal torque source and isolated Morison strips).
+``DuckConfig.v2()`` is the vehicle of ``DuckSwim-v2``: v1's, with the fin's plate law
+fitted to measured aspect-ratio-2 plates (:data:`AR2_FITTED_PLATE_LAW`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,14 @@ from duck_env.vehicle.parameters import check_current
 FIN_MODES = ("passive", "locked_open", "locked_closed")
 FIN_MODELS = ("plate", "isolated_strips")
 STALL_LAWS = ("cap", "viterna")
+# The plate law fitted to Pelletier & Mueller's AR-2 flat plate (Re 1.4e5; J. Aircraft
+# 37:825, 2000), DuckSwim-v2's (MechanismConfig fields): the attached lift slope fitted at
+# 10° and 15°, then Viterna & Corrigan's post-stall law from the stall angle fitted at 20°
+# and 25° (scripts/model_variants.py fits both; tests/test_post_stall.py checks these are
+# its fits). v1's finite-span slope 3.49/rad with the broadside cap from 19° is 25-61 %
+# above that plate at 10-25°; this law is within 5.6 % (docs/validation.md).
+AR2_FITTED_PLATE_LAW = {"fin_lift_slope": 2.63, "fin_stall_law": "viterna",
+                        "fin_stall_angle": 16.0}
 
 # Savöx SW-1212SG waterproof coreless servo, manufacturer's rating at 7.4 V: 25 kg·cm,
 # 0.09 s/60°.
@@ -511,6 +521,15 @@ class DuckConfig:
             stops=StopConfig(buffer_angle=math.radians(10.0), bar_timeconst=0.01,
                              buffer_timeconst=0.02, gear_timeconst=0.01, shaft_timeconst=None),
         )
+
+    @classmethod
+    def v2(cls) -> DuckConfig:
+        """The vehicle of ``DuckSwim-v2``: v1's (``DuckConfig()``) with the fin's plate law
+        fitted to measured AR-2 plates, :data:`AR2_FITTED_PLATE_LAW` (an attached lift
+        slope of 2.63/rad, Viterna & Corrigan's post-stall force from 16°), in place of
+        v1's finite-span slope under a broadside cap, which sits 25-61 % above those
+        plates at the 10-25° a fin passes through as it opens and folds."""
+        return cls(mechanism=MechanismConfig(**AR2_FITTED_PLATE_LAW))
 
     # Derived quantities -------------------------------------------------------------
     @property

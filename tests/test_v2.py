@@ -1,0 +1,131 @@
+"""DuckSwim-v2: v1 with the fin plate law fitted to measured plates, and nothing else.
+
+What the version claims is checked here against its definition and against physics; the
+law itself is checked against the plates in ``tests/test_post_stall.py`` and the tank, and
+the version's results are frozen in ``tests/test_frozen_versions.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import duck_env
+from duck_env import DuckConfig
+from duck_env.vehicle.config import AR2_FITTED_PLATE_LAW
+
+
+def _differences(a, b, prefix: str = "") -> dict[str, tuple]:
+    """The fields (dotted) where two configs differ, with both values."""
+    out = {}
+    for field in dataclasses.fields(a):
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if dataclasses.is_dataclass(x):
+            out.update(_differences(x, y, f"{prefix}{field.name}."))
+        elif x != y:
+            out[prefix + field.name] = (x, y)
+    return out
+
+
+def test_v2_is_the_current_version():
+    """``duck_env.ENV_ID`` (duck-train's, duck-evaluate's, ``duck_env.make``'s default) is
+    v2, the highest registered DuckSwim version (Gymnasium points v1's users to it)."""
+    assert duck_env.ENV_ID == duck_env.ENV_ID_V2 == "duck_env/DuckSwim-v2"
+    assert duck_env.make().unwrapped.options.config == DuckConfig.v2()
+
+
+def test_v2s_vehicle_is_v1s_with_the_fitted_plate_law_only():
+    """Version contract: the v2 vehicle differs from v1's in the three fields of the fitted
+    plate law, set to its values, and in nothing else (every other coefficient, the
+    step, the stops, the servo are v1's). v1 keeps its law: the stall angle's default
+    is the fitted 16°, unused under v1's broadside cap, so two fields differ."""
+    changed = _differences(DuckConfig(), DuckConfig.v2())
+    assert set(changed) == {"mechanism.fin_lift_slope", "mechanism.fin_stall_law"}
+    assert DuckConfig().mechanism.fin_stall_law == "cap"
+    for name, value in AR2_FITTED_PLATE_LAW.items():
+        assert getattr(DuckConfig.v2().mechanism, name) == value
+    env = gym.make(duck_env.ENV_ID_V2)
+    assert env.unwrapped.options.config == DuckConfig.v2()
+    assert env.unwrapped.dt == pytest.approx(0.02)
+    env.close()
+
+
+def test_v2_takes_v1s_options_and_answers_with_v1s_spaces_and_info():
+    """Interface contract: code written for DuckSwim-v1 runs unchanged on v2. The same
+    options, the same spaces and observation layout, the same info keys; v1's registry
+    entry (horizon) too; and Gymnasium's own env checker passes."""
+    from gymnasium.utils.env_checker import check_env
+
+    v1, v2 = gym.make(duck_env.ENV_ID_V1), gym.make(duck_env.ENV_ID_V2)
+    assert duck_env.version_of(duck_env.ENV_ID_V2).options == \
+        duck_env.version_of(duck_env.ENV_ID_V1).options
+    assert v1.observation_space == v2.observation_space
+    assert v1.action_space == v2.action_space
+    assert v1.unwrapped.observation_structure == v2.unwrapped.observation_structure
+    assert gym.spec(duck_env.ENV_ID_V2).max_episode_steps == \
+        gym.spec(duck_env.ENV_ID_V1).max_episode_steps
+    infos = []
+    for env in (v1, v2):
+        env.reset(seed=0)
+        infos.append(env.step(np.ones(2, np.float32))[-1])
+    assert set(infos[0]) == set(infos[1])
+    check_env(v2.unwrapped, skip_render_check=True)
+    v1.close()
+    v2.close()
+
+
+def test_a_task_on_v2_gets_v2s_vehicle():
+    """``task=`` on v2 keeps v2's fin law (the option is the version's, not v1's)."""
+    env = gym.make(duck_env.ENV_ID_V2, task=duck_env.HoldHeading())
+    assert env.unwrapped.options.config == DuckConfig.v2()
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+    env.close()
+
+
+def test_the_paper_drive_on_v2_swims_the_recorded_distance_and_further_than_on_v1():
+    """The baseline's figure the v2 goal is built on (1.5 x the paper's drive at t0 = 1 s,
+    ``agents.benchmark.settings.PAPER_DRIVE_DISTANCES[2]``) is what the drive swims on
+    v2's vehicle, torque-driven through the servo for 30 s. The fitted law's circulation
+    is weaker but its post-stall force lower only where the recovery stroke's trailing
+    fins meet the flow at large angles, so the drive swims further than on v1 (5.75 m):
+    the paddle's drag-based power stroke, at 60-90°, keeps its force."""
+    from agents.benchmark.settings import PAPER_DRIVE_DISTANCES, threshold_of
+    from agents.paper.experiment import run_metrics, run_torque
+
+    metrics = run_metrics(run_torque(1.0, config=DuckConfig.v2()), 1.0, DuckConfig.v2())
+    assert metrics.distance == pytest.approx(PAPER_DRIVE_DISTANCES[2], abs=1e-3)
+    assert metrics.distance > PAPER_DRIVE_DISTANCES[1]
+    assert threshold_of(duck_env.ENV_ID_V2) == pytest.approx(1.5 * PAPER_DRIVE_DISTANCES[2])
+    # the paper's claim that the passive fins fold on the recovery holds on v2 as on v1
+    assert metrics.recovery_folded_fraction >= 0.8
+
+
+def test_register_task_puts_a_task_on_the_vehicle_asked_for():
+    """``register_task(..., vehicle=2)`` builds the task on v2's vehicle; the default stays
+    v1's (duck_env's own task envs); another value is refused, naming the allowed ones."""
+    from duck_env.tasks import HoldHeading
+
+    on_v2 = duck_env.register_task(HoldHeading(), "test_v2/HeadingOnV2-v0", vehicle=2)
+    on_v1 = duck_env.register_task(HoldHeading(), "test_v2/HeadingOnV1-v0")
+    assert duck_env.version_of(on_v2).default_config() == DuckConfig.v2()
+    assert duck_env.version_of(on_v1).default_config() == DuckConfig()
+    assert duck_env.version_of(duck_env.HEADING_ENV_ID).default_config() == DuckConfig()
+    with pytest.raises(ValueError, match=r"vehicle must be one of \[1, 2\]"):
+        duck_env.register_task(HoldHeading(), "test_v2/Bad-v0", vehicle=3)
+
+
+def test_the_fast_presets_budget_is_1m_steps_on_v2_and_400k_elsewhere():
+    """The default preset's budget follows the vehicle (agents.training.presets.
+    VERSION_BUDGETS: v2's fin law needs 1 M steps where v1's needed 400k, docs/benchmark_v2),
+    below a flag: ``--total-timesteps`` still wins, and the other presets keep theirs."""
+    from agents.training.config import resolve_config
+
+    assert resolve_config()["total_timesteps"] == 1_000_000  # the default env is v2
+    for env_id in (duck_env.ENV_ID_V1, duck_env.HEADING_ENV_ID):
+        assert resolve_config(overrides={"env_id": env_id})["total_timesteps"] == 400_000
+    assert resolve_config(overrides={"total_timesteps": 5000})["total_timesteps"] == 5000
+    assert resolve_config(preset="energy")["total_timesteps"] == 2_400_000
