@@ -17,7 +17,7 @@ from agents.policies.loading import trained_env
 from agents.policies.safe_policy import ARCHITECTURE_FILE, NORMALIZATION_FILE, WEIGHTS_FILE
 
 PRETRAINED = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
-GAITS = ("ppo_duckswim_v0", "ppo_duckswim_v1", "ppo_duckswim_v1_energy",
+GAITS = ("ppo_duckswim_v0", "ppo_duckswim_v1", "ppo_duckswim_v1_energy", "ppo_duckswim_v2",
          "ppo_duckswimonboard_v1", "ppo_duckheadingonboard_v1")
 
 

@@ -8,6 +8,7 @@ the version's results are frozen in ``tests/test_frozen_versions.py``.
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -129,3 +130,45 @@ def test_the_fast_presets_budget_is_1m_steps_on_v2_and_400k_elsewhere():
         assert resolve_config(overrides={"env_id": env_id})["total_timesteps"] == 400_000
     assert resolve_config(overrides={"total_timesteps": 5000})["total_timesteps"] == 5000
     assert resolve_config(preset="energy")["total_timesteps"] == 2_400_000
+
+
+def test_the_committed_v2_gait_reproduces_its_run_stays_inside_the_vehicle_and_converges():
+    """``agents/pretrained/ppo_duckswim_v2`` (seed 1 of the v2 benchmark): one seeded
+    episode reproduces its reported distance (same code and seed: to 1e-6) and reaches the
+    v2 goal, 1.5x the paper's drive; at every substep of 30 s its fins stay within 3° of
+    their stops, its shafts within 3° of theirs, no fin point enters the hull and the
+    servo stays on its torque-speed line; and halving the physics step moves its 30-s
+    distance by at most 2 % (the convergence bound a reported gait must meet)."""
+    from pathlib import Path
+
+    from agents import load_policy
+    from agents.benchmark.settings import threshold_of
+    from agents.evaluation.limits import run_limits
+    from agents.evaluation.rollouts import evaluate
+    from agents.paper.convergence import distance_at
+
+    folder = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_duckswim_v2"
+    reported = json.loads((folder / "eval" / "results.json").read_text())
+    trained = reported["policies"][0]
+    env = gym.make(duck_env.ENV_ID_V2,
+                   reset_noise_scale=reported["settings"]["reset_noise_scale"])
+    run = evaluate(env, load_policy(folder, env), episodes=1,
+                   seed=trained["seeds"][0]).summaries[0]
+    assert run.distance == pytest.approx(trained["runs"][0]["distance"], rel=1e-6)
+    assert run.distance >= threshold_of(duck_env.ENV_ID_V2)
+    env.close()
+
+    env = gym.make(duck_env.ENV_ID_V2, reset_noise_scale=0.0)
+    limits = run_limits(env, load_policy(folder, env))
+    env.close()
+    assert limits.fin_below_buffer_deg <= 3.0 and limits.fin_past_bar_deg <= 3.0
+    assert limits.shaft_past_stop_deg <= 3.0 and limits.fin_penetration_mm < 0.0
+    torque = DuckConfig.v2().mechanism.torque_limit
+    assert limits.max_torque <= torque * (1 + 1e-12)
+    assert limits.max_power <= limits.peak_power_limit * (1 + 1e-9)
+
+    config = DuckConfig.v2()
+    coarse = distance_at("model", str(folder), config)
+    fine = distance_at("model", str(folder), dataclasses.replace(config,
+                                                                 timestep=config.timestep / 2))
+    assert abs(coarse - fine) / abs(fine) <= 0.02
