@@ -7,6 +7,7 @@ package's internals, so the physics tests check the library against an independe
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; before anything imports mujoco
 
@@ -228,25 +229,37 @@ def random_controls(seed: int):
     return lambda k: rng.uniform(-1, 1, (1, 2))
 
 
-def batched_equals_single_envs(config: DuckConfig, seed: int, action_seed: int,
-                               steps: int = 50, episode_seconds: float = 0.4) -> np.ndarray:
-    """Assert that three ``config`` vehicles in the native vector env equal three single
-    envs (Gymnasium's SyncVectorEnv) bit for bit over ``steps`` random actions, through
-    their resets (``episode_seconds`` episodes); returns the batch's final wake records."""
+def batched_equals_single_envs(config: DuckConfig | Sequence[DuckConfig], seed: int,
+                               action_seed: int, steps: int = 50,
+                               episode_seconds: float = 0.4,
+                               backend: str | None = None) -> np.ndarray:
+    """Assert that three ``config`` vehicles (or one vehicle per sub-env, ``config`` a
+    sequence of three: the vector env's ``configs``) in the native vector env equal three
+    single envs (Gymnasium's SyncVectorEnv) bit for bit over ``steps`` random actions,
+    through their resets (``episode_seconds`` episodes): observations, rewards, flags and
+    the servos' electrical power; returns the batch's final wake records."""
     import duck_env
 
-    kwargs = {"config": config, "episode_seconds": episode_seconds}
+    configs = [config] * 3 if isinstance(config, DuckConfig) else list(config)
+    common = {"episode_seconds": episode_seconds, "backend": backend}
+    vehicles = {"config": config} if isinstance(config, DuckConfig) else {"configs": configs}
     native = gym.make_vec(duck_env.ENV_ID, num_envs=3,
                           vectorization_mode="vector_entry_point",
-                          autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kwargs)
-    sync = gym.vector.SyncVectorEnv([lambda: gym.make(duck_env.ENV_ID, **kwargs)] * 3,
-                                    autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+                          autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+                          **common, **vehicles)
+    sync = gym.vector.SyncVectorEnv(
+        [lambda c=c: gym.make(duck_env.ENV_ID, config=c, **common) for c in configs],
+        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     try:
         assert np.array_equal(native.reset(seed=seed)[0], sync.reset(seed=seed)[0])
         rng = np.random.default_rng(action_seed)
         for _ in range(steps):
             actions = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
-            assert np.array_equal(native.step(actions)[0], sync.step(actions)[0])
+            batched, single = native.step(actions), sync.step(actions)
+            for a, b in zip(batched[:4], single[:4], strict=True):
+                assert np.array_equal(a, b)
+            assert np.array_equal(batched[4]["electrical_power"],
+                                  single[4]["electrical_power"])
         return native.unwrapped.batch.stepper.outputs.wake.copy()
     finally:
         native.close()

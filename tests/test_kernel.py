@@ -95,7 +95,7 @@ def threads_used(stepper) -> int:
     """Threads the kernel runs a call of ``stepper`` on (a snapshot-only call, nsub = 0)."""
     ids = stepper._all
     return stepper._lib.duck_advance(
-        ctypes.byref(stepper._tables), stepper._model, stepper._datas,
+        stepper._tables_of, stepper._models_of, stepper._datas,
         abi.pointer(ids, ctypes.POINTER(ctypes.c_int)), len(ids), 0, stepper.num_threads,
         1, None, ctypes.byref(stepper._outputs))
 

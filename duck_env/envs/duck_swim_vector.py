@@ -13,6 +13,7 @@ request); ``info`` in Gymnasium's vector form.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,7 @@ from duck_env.envs.guard import CallGuard
 from duck_env.envs.options import V0, V1, V2, EnvOptions, EnvVersion
 from duck_env.simulation.batch import BatchDuckSim
 from duck_env.simulation.cpus import available_cpus
+from duck_env.vehicle.config import DuckConfig
 
 
 class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
@@ -35,7 +37,12 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
     ``render_mode`` must be ``None``; ``width``, ``height`` and ``camera_name`` are
     accepted for the same call to work on both, and unused), plus ``num_envs``,
     ``num_threads`` (threads of the compiled kernel; default: the CPUs this process may
-    use, at most ``num_envs``), ``max_episode_steps`` (what
+    use, at most ``num_envs``), ``configs`` (a vehicle per sub-env: ``num_envs``
+    :class:`~duck_env.vehicle.config.DuckConfig` or dicts of their fields, in place of
+    ``config``; they may differ in any coefficient, stop softness, servo constant or mass,
+    not in structure, step, water or fin mode:
+    :func:`duck_env.simulation.batch.check_same_structure`; sub-env i then equals a single
+    env of ``config=configs[i]``), ``max_episode_steps`` (what
     ``gymnasium.make_vec`` passes from the registry: the episode then also ends after that
     many steps, as ``TimeLimit`` does on the single env) and ``autoreset_mode``:
     ``NEXT_STEP`` (default: a finished sub-env resets on the next ``step``),
@@ -55,6 +62,7 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
         num_envs: int = 1,
         *,
         num_threads: int | None = None,
+        configs: Sequence[DuckConfig | Mapping] | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **options: Any,
@@ -68,6 +76,15 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
                              f"(gymnasium.vector.AutoresetMode), got {autoreset_mode!r}")
         # per instance: Gymnasium (and TorchRL) read the mode from metadata
         self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode(autoreset_mode)}
+        vehicles = None
+        if configs is not None:
+            if options.get("config") is not None:
+                raise ValueError("configs gives every sub-env's vehicle: pass no config beside it")
+            if isinstance(configs, (str, Mapping)) or len(configs) != num_envs:
+                raise ValueError(f"configs must be a sequence of num_envs={num_envs} vehicles "
+                                 f"(DuckConfig or dicts of its fields), got {configs!r:.80}")
+            vehicles = [EnvOptions.of(self.version, config=c).config for c in configs]
+            options = {**options, "config": vehicles[0]}
         self.options = EnvOptions.of(self.version, **options)
         config = self.options.config
         if max_episode_steps is not None:
@@ -81,12 +98,18 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
                 max_episode_steps * self.options.frame_skip * config.timestep))
         if num_threads is None:
             num_threads = min(available_cpus(), int(num_envs)) if num_envs >= 1 else 1
-        self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads,
-                                  backend=self.options.backend)
+        if vehicles is None:
+            self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads,
+                                      backend=self.options.backend)
+        else:
+            self.batch = BatchDuckSim(num_sims=num_envs, num_threads=num_threads,
+                                      backend=self.options.backend, configs=vehicles)
         self.num_envs, self._frame_skip = int(num_envs), int(self.options.frame_skip)
         self._core = EpisodeCore(self.options, self.version, self.batch.stepper,
                                  self.batch.index, self.batch.rest_qpos(), self.batch.model.nv,
-                                 self._advance, num_envs=self.num_envs)
+                                 self._advance, num_envs=self.num_envs,
+                                 mechanisms=None if vehicles is None
+                                 else [v.mechanism for v in vehicles])
         self.render_mode = None
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -10,7 +10,7 @@ single envs bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -24,7 +24,7 @@ from duck_env.sensing.onboard import OnboardSensors
 from duck_env.sensing.truth import SensedTruth
 from duck_env.simulation.stepping import Stepper
 from duck_env.tasks import StepResult, Task, with_task_entries
-from duck_env.vehicle.config import DuckConfig
+from duck_env.vehicle.config import DuckConfig, MechanismConfig
 from duck_env.vehicle.model import ModelIndex, enable_sensors
 from duck_env.vehicle.randomization import Randomization, episode_water, water_info
 
@@ -73,13 +73,17 @@ class EpisodeCore:
         advance: one control step of the simulations (the env's: it may run callbacks).
         num_envs: the batch size; ``single``: read observations and ``info`` as one
             vehicle's (a (D,) observation, Python scalars in ``info``).
+        mechanisms: each vehicle's mechanism, when the vehicles have servos of their own
+            (the electrical power reads their no-load speed); default: the config's.
     """
 
     def __init__(self, options: EnvOptions, version: EnvVersion, stepper: Stepper,
                  index: ModelIndex, rest_qpos: np.ndarray, nv: int, advance: Advance,
-                 num_envs: int = 1, single: bool = False):
+                 num_envs: int = 1, single: bool = False,
+                 mechanisms: Sequence[MechanismConfig] | None = None):
         self.options, self.version = options, version
         self.config, self.dt = options.config, options.dt
+        self._mechanisms = self.config.mechanism if mechanisms is None else tuple(mechanisms)
         self.episode_seconds = float(options.episode_seconds)
         self.stepper, self.outputs, self.index = stepper, stepper.outputs, index
         self.rest_qpos, self.nv, self.num_envs = rest_qpos, nv, int(num_envs)
@@ -94,7 +98,8 @@ class EpisodeCore:
         self.sensed_truth: SensedTruth | None = None
         self._privileged: slice | None = None
         if options.onboard:
-            enable_sensors(stepper.model)
+            for model, _, _ in stepper.vehicles:
+                enable_sensors(model)
             self.onboard = OnboardSensors(
                 options.make_sensors(), options.make_latency(), stepper.model, index,
                 self.outputs, stepper.parameters, self.config, self.task, self.num_envs,
@@ -223,7 +228,7 @@ class EpisodeCore:
         electrical = None
         if self.version.reports_electrical_power:
             electrical = electrical_power(out.command_torque_sum / completed, power,
-                                          self.config.mechanism)
+                                          self._mechanisms)
         if self.onboard is not None:
             self.onboard.record(running, electrical)
         elif self.sensed_truth is not None:

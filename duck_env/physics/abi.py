@@ -247,7 +247,8 @@ def declare(lib: ctypes.CDLL) -> None:
     lib.duck_keep_mujoco_timers.argtypes = [ctypes.c_int]
     lib.duck_advance.restype = ctypes.c_int
     lib.duck_advance.argtypes = [
-        ctypes.POINTER(KernelTables), ctypes.c_void_p, ctypes.POINTER(ctypes.c_void_p), INT_P,
+        ctypes.POINTER(ctypes.POINTER(KernelTables)), ctypes.POINTER(ctypes.c_void_p),
+        ctypes.POINTER(ctypes.c_void_p), INT_P,
         ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_int, DOUBLE_P,
         ctypes.POINTER(KernelOutputs),
     ]

@@ -22,6 +22,7 @@ built on mechanical work alone would miss. Regenerated power (P < 0) is not reco
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,7 @@ def travel_limited_command(command: np.ndarray, angle: np.ndarray, speed: np.nda
 
 
 def electrical_power(mean_command_torque: np.ndarray, mean_mechanical: np.ndarray,
-                     mechanism: MechanismConfig) -> np.ndarray:
+                     mechanism: MechanismConfig | Sequence[MechanismConfig]) -> np.ndarray:
     """Mean power (W) each servo draws over a control step, ω0·mean(u·τ), shape (..., 2).
 
     Args:
@@ -91,8 +92,15 @@ def electrical_power(mean_command_torque: np.ndarray, mean_mechanical: np.ndarra
             ``completed``); u is the drive's, after its travel limit.
         mean_mechanical: the mean mechanical power τω (..., 2) (W), returned as is for an
             ideal (lossless) torque source, ``no_load_speed = inf``.
-        mechanism: the servo's ``no_load_speed`` ω0 (rad/s).
+        mechanism: the servo's ``no_load_speed`` ω0 (rad/s); or one mechanism per row
+            (N of them, for rows (N, 2) of vehicles with servos of their own).
     """
-    if math.isinf(mechanism.no_load_speed):
-        return np.asarray(mean_mechanical, dtype=np.float64)
-    return mechanism.no_load_speed * np.asarray(mean_command_torque, dtype=np.float64)
+    command_torque = np.asarray(mean_command_torque, dtype=np.float64)
+    mechanical = np.asarray(mean_mechanical, dtype=np.float64)
+    if isinstance(mechanism, MechanismConfig):
+        if math.isinf(mechanism.no_load_speed):
+            return mechanical
+        return mechanism.no_load_speed * command_torque
+    speeds = np.array([m.no_load_speed for m in mechanism], dtype=np.float64)[:, None]
+    ideal = np.isinf(speeds)
+    return np.where(ideal, mechanical, np.where(ideal, 0.0, speeds) * command_torque)

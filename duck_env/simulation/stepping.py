@@ -58,7 +58,11 @@ class Stepper:
     outputs is ``datas[i]``), ``num_threads`` (used by the compiled kernel), the servo
     drive's ``travel`` limit (``None``: off) and the initial rows of the parameter
     channel ``parameters`` (N, P) (default: nominal, still water; see
-    :mod:`duck_env.vehicle.parameters`). Each substep the drive's command, the
+    :mod:`duck_env.vehicle.parameters`). ``vehicles`` (N triples of model, tables, travel
+    limit), if given, gives each simulation a vehicle of its own: models of one structure
+    (:func:`duck_env.simulation.batch.check_same_structure`), whose coefficients, stop
+    softness and servo constants may differ; ``model``, ``tables`` and ``travel`` are then
+    the first one's (the outputs' sizes). Each substep the drive's command, the
     caller's ``ctrl`` capped by the travel limit, is in ``data.ctrl``; between calls
     ``data.ctrl`` holds the caller's. A stepper is not thread-safe: call it from one
     Python thread at a time.
@@ -69,10 +73,29 @@ class Stepper:
     def __init__(self, model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
                  outputs: StepOutputs | None = None, travel: TravelLimit | None = None,
-                 parameters: np.ndarray | None = None):
+                 parameters: np.ndarray | None = None,
+                 vehicles: list[tuple[mujoco.MjModel, HydroTables, TravelLimit | None]]
+                 | None = None):
         self.model, self.index, self.tables, self.datas = model, index, tables, datas
         self.num_threads = int(num_threads)
         self.travel = travel
+        if vehicles is None:
+            vehicles = [(model, tables, travel)] * len(datas)
+        if len(vehicles) != len(datas):
+            raise ValueError(f"vehicles has {len(vehicles)} entries for {len(datas)} datas")
+        # the distinct vehicles (by model), and each simulation's
+        self.vehicles: list[tuple[mujoco.MjModel, HydroTables, TravelLimit | None]] = []
+        self.vehicle_ids = np.empty(len(datas), dtype=np.int32)
+        for i, vehicle in enumerate(vehicles):
+            k = next((k for k, known in enumerate(self.vehicles) if known[0] is vehicle[0]),
+                     None)
+            if k is None:
+                self.vehicles.append(tuple(vehicle))
+                k = len(self.vehicles) - 1
+            self.vehicle_ids[i] = k
+        self.models = [self.vehicles[k][0] for k in self.vehicle_ids]
+        self.sim_tables = [self.vehicles[k][1] for k in self.vehicle_ids]
+        self.travels = [self.vehicles[k][2] for k in self.vehicle_ids]
         # the per-simulation parameter channel (duck_env.vehicle.parameters), read every substep;
         # write rows in place (the kernel holds its address)
         self.parameters = default_rows(len(datas))
@@ -125,7 +148,7 @@ class Stepper:
     def reset(self, i: int, qpos: np.ndarray, qvel: np.ndarray | None) -> None:
         """Reset simulation ``i`` to ``qpos`` and ``qvel`` (default 0), clear its flags and
         record the reset state."""
-        reset_data(self.model, self.datas[i], qpos, qvel)
+        reset_data(self.models[i], self.datas[i], qpos, qvel)
         self.outputs.status[i] = 0
         self.outputs.wake[i] = 0.0  # a vehicle set down anew has no wake
         self.advance(np.array([i]), 0)
@@ -206,16 +229,25 @@ class NumpyStepper(Stepper):
         active = [i for i in ids if not self.outputs.status[i]]
         # sensors on (an onboard env): only the last substep's readings are recorded, so
         # the others skip them, as the kernel does (one thread here: the flag may toggle)
-        options, sensor_off = self.model.opt, int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        sensing = not options.disableflags & sensor_off
+        sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        sensing = not self.model.opt.disableflags & sensor_off
         self._sensing = sensing
         try:
             if sensing and nsub > 1:
-                options.disableflags |= sensor_off
+                self._set_sensors(False)
             self._substep_loop(ids, active, nsub, hydrodynamics, commands, sensing)
         finally:
             if sensing:
-                options.disableflags &= ~sensor_off
+                self._set_sensors(True)
+
+    def _set_sensors(self, on: bool) -> None:
+        """Sensors on or off in every vehicle's model."""
+        sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        for model, _, _ in self.vehicles:
+            if on:
+                model.opt.disableflags &= ~sensor_off
+            else:
+                model.opt.disableflags |= sensor_off
 
     def _substep_loop(self, ids: list[int], active: list[int], nsub: int,
                       hydrodynamics: bool, commands: dict[int, np.ndarray],
@@ -225,7 +257,7 @@ class NumpyStepper(Stepper):
         state = None
         for substep in range(nsub):
             if sensing and substep == nsub - 1:
-                self.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+                self._set_sensors(True)
             sane = {i: (datas_all[i].qpos.copy(), datas_all[i].qvel.copy(), datas_all[i].time)
                     for i in active}
             for i in active:
@@ -269,14 +301,14 @@ class NumpyStepper(Stepper):
         """As the kernel: put diverged simulation ``i`` back in the state its failing
         substep started from (``mj_forward`` without water loads), so its records stay
         finite."""
-        data = self.datas[i]
+        data, model = self.datas[i], self.models[i]
         data.qpos[:], data.qvel[:], data.time = qpos, qvel, time
         data.qfrc_applied[:] = 0.0
-        options, sensor_off = self.model.opt, int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        options, sensor_off = model.opt, int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         skipped = self._sensing and options.disableflags & sensor_off
         if skipped:  # the frozen state's readings, as the kernel records them
             options.disableflags &= ~sensor_off
-        mujoco.mj_forward(self.model, data)
+        mujoco.mj_forward(model, data)
         if skipped:
             options.disableflags |= sensor_off
 
@@ -284,11 +316,11 @@ class NumpyStepper(Stepper):
         """Put the drive's command for simulation ``i``'s coming substep into its ctrl."""
         ix, data = self.index, self.datas[i]
         data.ctrl[:] = command
-        supply = self.parameters[i, SUPPLY_VOLTAGE]
-        if self.travel is not None:
+        supply, travel = self.parameters[i, SUPPLY_VOLTAGE], self.travels[i]
+        if travel is not None:
             data.ctrl[ix.actuators] = travel_limited_command(
                 command[ix.actuators], data.qpos[ix.shaft_qpos], data.qvel[ix.shaft_dof],
-                self.travel, supply)
+                travel, supply)
         elif supply != 1.0:
             data.ctrl[ix.actuators] = command[ix.actuators] * supply
 
@@ -296,7 +328,7 @@ class NumpyStepper(Stepper):
         """``function(model, datas[i])``; False, with simulation ``i`` flagged and the
         message kept, if MuJoCo raised (as the kernel does)."""
         try:
-            function(self.model, self.datas[i])
+            function(self.models[i], self.datas[i])
         except mujoco.FatalError as error:
             self.outputs.status[i] = MUJOCO_ERROR
             message = str(error).encode()[: ERROR_SIZE - 1]
@@ -306,12 +338,32 @@ class NumpyStepper(Stepper):
         return True
 
     def _apply_loads(self, active: list[int]) -> HydroState:
-        model, bodies, roots = self.model, self._bodies, self._roots
+        """The water loads of simulations ``active``, one vectorized pass per vehicle among
+        them; their hydrodynamic state, in ``active``'s order."""
+        groups: dict[int, list[int]] = {}
+        for position, i in enumerate(active):
+            groups.setdefault(int(self.vehicle_ids[i]), []).append(position)
+        if len(groups) == 1:
+            return self._vehicle_loads(next(iter(groups)), active)
+        parts = {k: self._vehicle_loads(k, [active[p] for p in rows])
+                 for k, rows in groups.items()}
+        merged = {}
+        for name in ("jacobians", "drag", "buoyancy", "added_mass_bias", "added_mass_scale"):
+            first = getattr(next(iter(parts.values())), name)
+            merged[name] = np.empty((len(active), *first.shape[1:]))
+            for k, rows in groups.items():
+                merged[name][rows] = getattr(parts[k], name)
+        return HydroState(**merged)
+
+    def _vehicle_loads(self, vehicle: int, active: list[int]) -> HydroState:
+        """The water loads of simulations ``active``, all of vehicle ``vehicle``."""
+        model, tables = self.vehicles[vehicle][:2]
+        bodies, roots = self._bodies, self._roots
         datas = [self.datas[i] for i in active]
-        unsteady = self.tables.plate_wagner or self.tables.plate_kc
+        unsteady = tables.plate_wagner or tables.plate_kc
         wake = self.outputs.wake[active] if unsteady else None  # (a copy)
         qfrc, inertia, state = hydrodynamic_loads(
-            self.tables, model.opt.timestep,
+            tables, model.opt.timestep,
             _stacked([d.xpos[bodies] for d in datas]),
             _stacked([d.xmat[bodies] for d in datas]).reshape(len(datas), -1, 3, 3),
             _stacked([d.subtree_com[roots] for d in datas]),
@@ -339,19 +391,19 @@ class NumpyStepper(Stepper):
         """Record simulation ``i``; as the kernel's ``snapshot``, refresh the body poses
         of a simulation that moved once the forces are read off (mj_step2 leaves those
         the last substep started from)."""
-        out, data = self.outputs, self.datas[i]
+        out, data, model, tables = self.outputs, self.datas[i], self.models[i], self.sim_tables[i]
         out.time[i] = data.time
         out.qpos[i], out.qvel[i], out.qacc[i] = data.qpos, data.qvel, data.qacc
-        out.stop[i] = stop_torques(self.model, self.index, data, self.stop_slots)
+        out.stop[i] = stop_torques(model, self.index, data, self.stop_slots)
         out.actuator_force[i] = data.actuator_force
         out.sensordata[i] = data.sensordata
         out.fin_force[i], out.hull_drag[i] = 0.0, 0.0
         if fresh:
             state = out.hydro_state(i)
-            out.fin_force[i] = fin_thrust(self.tables, self.index, data.xmat, data.qacc, state)
-            out.hull_drag[i] = hull_axial_drag(self.tables, self.index, state)
+            out.fin_force[i] = fin_thrust(tables, self.index, data.xmat, data.qacc, state)
+            out.hull_drag[i] = hull_axial_drag(tables, self.index, state)
         if moved:
-            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_kinematics(model, data)
         out.xpos[i], out.xmat[i] = data.xpos, data.xmat
 
 
@@ -364,16 +416,19 @@ class CompiledStepper(Stepper):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._lib = kernel.load_library()
-        model, tables, index, out = self.model, self.tables, self.index, self.outputs
-        self._tables, self._keep = abi.pack_tables(model, index, tables, self.travel,
-                                                    self.parameters, self.angle_qpos)
-        self._outputs = abi.pack_outputs(out)
-        self._tables_ref = ctypes.byref(self._tables)
+        n = len(self.datas)
+        # each vehicle's tables once (their parameter pointer: the one shared channel)
+        self._packed = [abi.pack_tables(model, self.index, tables, travel, self.parameters,
+                                        self.angle_qpos)
+                        for model, tables, travel in self.vehicles]
+        self._outputs = abi.pack_outputs(self.outputs)
+        self._tables_of = (ctypes.POINTER(abi.KernelTables) * n)(
+            *[ctypes.pointer(self._packed[k][0]) for k in self.vehicle_ids])
+        self._models_of = (ctypes.c_void_p * n)(*[m._address for m in self.models])
         self._outputs_ref = ctypes.byref(self._outputs)
-        self._datas = (ctypes.c_void_p * len(self.datas))(*[d._address for d in self.datas])
-        self._all = np.arange(len(self.datas), dtype=np.int32)
+        self._datas = (ctypes.c_void_p * n)(*[d._address for d in self.datas])
+        self._all = np.arange(n, dtype=np.int32)
         self._all_p = abi.pointer(self._all, ctypes.POINTER(ctypes.c_int))
-        self._model = ctypes.c_void_p(model._address)
 
     def _advance(self, ids, nsub, ctrl, hydrodynamics):
         if ids is None:
@@ -381,7 +436,7 @@ class CompiledStepper(Stepper):
         else:
             ids_p = abi.pointer(ids, ctypes.POINTER(ctypes.c_int))
         self._lib.duck_advance(
-            self._tables_ref, self._model, self._datas, ids_p, len(ids), nsub,
+            self._tables_of, self._models_of, self._datas, ids_p, len(ids), nsub,
             self.num_threads, 1 if hydrodynamics else 0,
             None if ctrl is None else abi.pointer(ctrl), self._outputs_ref,
         )
@@ -389,10 +444,11 @@ class CompiledStepper(Stepper):
     def __deepcopy__(self, memo: dict) -> CompiledStepper:
         # ctypes pointers do not copy: rebuild over the copied model, data and records
         # (through memo, so an owner's references to them get the same copies)
+        vehicles = copy.deepcopy([self.vehicles[k] for k in self.vehicle_ids], memo)
         copied = type(self)(*(copy.deepcopy(x, memo) for x in (
             self.model, self.index, self.tables, self.datas)), self.num_threads,
             outputs=copy.deepcopy(self.outputs, memo), travel=self.travel,
-            parameters=self.parameters)
+            parameters=self.parameters, vehicles=vehicles)
         copied._reset_time[:] = self._reset_time
         memo[id(self)] = copied
         return copied
@@ -413,10 +469,13 @@ def _rows(state: HydroState, keep: np.ndarray) -> HydroState:
 def make_stepper(model: mujoco.MjModel, index: ModelIndex, tables: HydroTables,
                  datas: list[mujoco.MjData], num_threads: int = 1,
                  backend: str | None = None, travel: TravelLimit | None = None,
-                 parameters: np.ndarray | None = None) -> Stepper:
+                 parameters: np.ndarray | None = None,
+                 vehicles: list[tuple[mujoco.MjModel, HydroTables, TravelLimit | None]]
+                 | None = None) -> Stepper:
     """The stepper of ``backend`` (``auto``/``c``/``numpy``; default ``DUCK_ENV_BACKEND``)."""
     kind = CompiledStepper if kernel.resolve_backend(backend) == "c" else NumpyStepper
-    return kind(model, index, tables, datas, num_threads, travel=travel, parameters=parameters)
+    return kind(model, index, tables, datas, num_threads, travel=travel, parameters=parameters,
+                vehicles=vehicles)
 
 
 def as_slice(ids: np.ndarray) -> slice | np.ndarray:

@@ -805,8 +805,8 @@ static void advance_one(const duck_tables* t, const mjModel* m, mjData* d, int i
 }
 
 typedef struct {
-  const duck_tables* tables;
-  const mjModel* model;
+  const duck_tables* const* tables;  /* per simulation (a batch may mix vehicles of one */
+  const mjModel* const* models;      /* structure: duck_env.simulation.batch) */
   mjData* const* datas;
   const int* ids;
   int begin, end, nsub, hydrodynamics;
@@ -817,8 +817,8 @@ typedef struct {
 static void run_chunk(const duck_chunk* c) {
   for (int k = c->begin; k < c->end; k++) {
     const int i = c->ids[k];
-    advance_one(c->tables, c->model, c->datas[i], i, c->nsub, c->hydrodynamics, c->ctrl,
-                c->out);
+    advance_one(c->tables[i], c->models[i], c->datas[i], i, c->nsub, c->hydrodynamics,
+                c->ctrl, c->out);
   }
 }
 
@@ -942,16 +942,18 @@ static void register_fork_handler(void) { pthread_atfork(NULL, NULL, pool_after_
 
 /* Advance simulations ids[0..nids) by nsub substeps on up to nthread threads (the
    caller's included) and snapshot them. nsub = 0 only snapshots. datas[i] is the MjData
-   of simulation i; outputs are written at row i; ctrl (N, nu), if not NULL, is copied to
+   of simulation i, models[i] its model and tables[i] its tables (one vehicle for all, or
+   vehicles of one structure: the same sizes, so the outputs' rows line up); outputs are
+   written at row i; ctrl (N, nu), if not NULL, is copied to
    each simulation's d->ctrl first. A diverged simulation is not stepped. Returns the
    number of threads used (fewer than asked if the pool is busy or cannot grow). */
-static int advance_batch(const duck_tables* t, const mjModel* m, mjData* const* datas,
-                         const int* ids, int nids, int nsub, int nthread, int hydrodynamics,
-                         const double* ctrl, const duck_outputs* out);
+static int advance_batch(const duck_tables* const* t, const mjModel* const* m,
+                         mjData* const* datas, const int* ids, int nids, int nsub, int nthread,
+                         int hydrodynamics, const double* ctrl, const duck_outputs* out);
 
-int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, const int* ids,
-                 int nids, int nsub, int nthread, int hydrodynamics, const double* ctrl,
-                 const duck_outputs* out) {
+int duck_advance(const duck_tables* const* t, const mjModel* const* m, mjData* const* datas,
+                 const int* ids, int nids, int nsub, int nthread, int hydrodynamics,
+                 const double* ctrl, const duck_outputs* out) {
   const int paused = nsub > 0 ? pause_timers() : 0;
   const int used = advance_batch(t, m, datas, ids, nids, nsub, nthread, hydrodynamics, ctrl,
                                  out);
@@ -959,9 +961,9 @@ int duck_advance(const duck_tables* t, const mjModel* m, mjData* const* datas, c
   return used;
 }
 
-static int advance_batch(const duck_tables* t, const mjModel* m, mjData* const* datas,
-                         const int* ids, int nids, int nsub, int nthread, int hydrodynamics,
-                         const double* ctrl, const duck_outputs* out) {
+static int advance_batch(const duck_tables* const* t, const mjModel* const* m,
+                         mjData* const* datas, const int* ids, int nids, int nsub, int nthread,
+                         int hydrodynamics, const double* ctrl, const duck_outputs* out) {
   if (nthread > nids) nthread = nids;
   if (nthread > MAX_WORKERS + 1) nthread = MAX_WORKERS + 1;
   pthread_once(&error_once, install_error_handler);
