@@ -139,7 +139,7 @@ def test_the_page_writes_its_tables_plots_and_raw_results(tmp_path):
     page = write_report(tmp_path, "duck-uncertainty --samples 8", nominal, lhs, lhs_results,
                         morris, morris_results, indices,
                         {"samples": 8, "trajectories": 2, "levels": 4, "seed": 0,
-                         "workers": 1})
+                         "threads": 1})
     text = page.read_text()
     assert "| PPO energy CoT (J/m) | 5 | 5 | 5 | 5 |" in text
     assert "∞ (swam backwards)" in text
@@ -160,3 +160,19 @@ def test_the_command_refuses_a_design_too_small_to_analyse():
 
     with pytest.raises(SystemExit, match="--trajectories must be >= 2, got 1"):
         main(["--trajectories", "1"])
+
+
+def test_the_batched_study_is_the_single_env_study_to_the_last_digit():
+    """Determinism across implementations: two sampled vehicles, each a sub-env of one
+    native vector env (their own models: servo, stops, coefficients), give the paper's
+    drive's distance and fold share (read at every substep) and a committed gait's
+    distance and cost of transport exactly as single envs of those vehicles do."""
+    from agents.uncertainty.batch import batch_headline_numbers
+    from agents.uncertainty.study import DRIVE_PERIODS, GAITS, config_of, headline_numbers
+
+    configs = [config_of(row) for row in latin_hypercube(2, seed=3)]
+    assert configs[0] != configs[1]
+    batched = batch_headline_numbers(configs, GAITS[:1], DRIVE_PERIODS)
+    single = [headline_numbers(config, GAITS[:1]) for config in configs]
+    assert batched == single
+    assert batched[0] != batched[1]

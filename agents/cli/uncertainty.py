@@ -1,6 +1,6 @@
 """``duck-uncertainty``: uncertainty bands on the headline numbers.
 
-    duck-uncertainty                         # 64 + 104 vehicles on 2 workers; docs/uncertainty.md
+    duck-uncertainty                         # 64 + 104 vehicles; docs/uncertainty.md
     duck-uncertainty --samples 16 --trajectories 2 --out /tmp/unc
     duck-uncertainty --report-only           # the page again from docs/uncertainty/results.json
 
@@ -14,7 +14,6 @@ writes ``OUT/uncertainty.md``, ``OUT/uncertainty/{bands,morris}.png`` and
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 
@@ -28,8 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="Morris trajectories, each factors + 1 vehicles (default 8)")
     parser.add_argument("--levels", type=int, default=4, help="Morris grid levels (default 4)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                        help="worker processes (default: 2, or the CPUs if fewer)")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="threads of the compiled kernel, which steps every sampled "
+                             "vehicle in one native vector env (default: the CPUs this "
+                             "process may use)")
     parser.add_argument("--out", default="docs", help="folder of uncertainty.md (default docs)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.add_argument("--report-only", action="store_true",
@@ -41,10 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
-    for name in ("samples", "trajectories", "levels", "workers"):
-        if getattr(args, name) < (1 if name == "workers" else 2):
-            raise SystemExit(f"--{name} must be >= {1 if name == 'workers' else 2}, got "
-                             f"{getattr(args, name)}")
+    for name in ("samples", "trajectories", "levels"):
+        if getattr(args, name) < 2:
+            raise SystemExit(f"--{name} must be >= 2, got {getattr(args, name)}")
+    if args.threads is not None and args.threads < 1:
+        raise SystemExit(f"--threads must be >= 1, got {args.threads}")
     from agents.uncertainty.report import rewrite_report, write_report
 
     if args.report_only:
@@ -65,12 +67,12 @@ def main(argv: list[str] | None = None) -> int:
     progress = not args.quiet
     nominal = evaluate_sample(nominal_values())
     lhs = latin_hypercube(args.samples, args.seed)
-    lhs_results = evaluate_all(lhs, args.workers, progress, "Latin hypercube")
+    lhs_results = evaluate_all(lhs, args.threads, progress, "Latin hypercube")
     morris = morris_design(args.trajectories, args.seed, args.levels)
-    morris_results = evaluate_all(morris, args.workers, progress, "Morris")
+    morris_results = evaluate_all(morris, args.threads, progress, "Morris")
     indices = morris_indices(morris, morris_results, args.seed, args.levels)
     settings = {"samples": args.samples, "trajectories": args.trajectories,
-                "levels": args.levels, "seed": args.seed, "workers": args.workers}
+                "levels": args.levels, "seed": args.seed, "threads": args.threads}
     page = write_report(args.out, command, nominal, lhs, lhs_results, morris,
                         morris_results, indices, settings)
     print(f"{command}\nwrote {page}")

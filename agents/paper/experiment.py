@@ -267,13 +267,14 @@ def spikes_at_impacts(y: np.ndarray, stop: np.ndarray, timestep: float) -> float
     return float(near[peaks].mean()) if len(peaks) else 0.0
 
 
-def strokes(trace: Trace, period: float) -> list[tuple[np.ndarray, bool]]:
-    """Complete strokes after the first cycle as (sample mask, is_power_stroke).
+def strokes(time: np.ndarray, period: float) -> list[tuple[np.ndarray, bool]]:
+    """Complete strokes after the first cycle of samples at ``time`` (s) as (sample mask,
+    is_power_stroke).
 
     From φ = S0 sin(2πt/t0): the power stroke (φ̇ > 0) spans t0·(k − ¼ … k + ¼), the
     recovery t0·(k + ¼ … k + ¾).
     """
-    t = trace.time
+    t = np.asarray(time)
     out = []
     start = period * 0.75  # first stroke boundary after t = 0 ... then skip one cycle
     start += period
@@ -283,6 +284,18 @@ def strokes(trace: Trace, period: float) -> list[tuple[np.ndarray, bool]]:
         out.append((mask, is_power))
         start += period / 2
     return out
+
+
+def recovery_folded_fraction(time: np.ndarray, fin_angle: np.ndarray, period: float,
+                             config: DuckConfig) -> float:
+    """Share of the recovery strokes' samples (after the first cycle) in which a fin pair
+    is folded, within ``FOLD_MARGIN`` of its buffer; ``fin_angle`` (n, 2) rad sampled at
+    ``time`` (n,) s: every substep in :func:`run_metrics`, every control step in the
+    batched uncertainty study. NaN if the run has no complete recovery."""
+    fold_at = config.stops.buffer_angle + FOLD_MARGIN
+    angles = [np.asarray(fin_angle)[mask] for mask, is_power in strokes(time, period)
+              if not is_power]
+    return float((np.concatenate(angles) <= fold_at).mean()) if angles else math.nan
 
 
 def run_metrics(
@@ -306,7 +319,7 @@ def run_metrics(
     fold_at = config.stops.buffer_angle + FOLD_MARGIN
     power_strokes = recovery_strokes = opened = folded = 0
     open_shares, folded_shares, recovery_angles, power_angles = [], [], [], []
-    for mask, is_power in strokes(trace, period):
+    for mask, is_power in strokes(trace.time, period):
         fin = trace.fin_angle[mask]
         if is_power:
             power_strokes += 1
@@ -350,8 +363,8 @@ def run_metrics(
         ),
         power_open_fraction=(float((np.concatenate(power_angles) >= open_at).mean())
                              if power_angles else math.nan),
-        recovery_folded_fraction=(float((np.concatenate(recovery_angles) <= fold_at).mean())
-                                  if recovery_angles else math.nan),
+        recovery_folded_fraction=recovery_folded_fraction(trace.time, trace.fin_angle, period,
+                                                          config),
         depth_change=float(trace.z[-1] - trace.z[0]),
         lateral_drift=float(abs(trace.y[-1])),
         fin_force_spike_index=spike_index(steady_fin, h),

@@ -16,6 +16,14 @@ def env_attribute(env: Any, name: str) -> Any:
     return getattr(env.unwrapped, name)
 
 
+def env_attributes(env: Any, name: str) -> tuple[Any, ...]:
+    """``name`` of every sub-env (a vector env's or SB3 ``VecEnv``'s ``get_attr``), or of
+    the one env: a tuple either way."""
+    if hasattr(env, "get_attr"):
+        return tuple(env.get_attr(name))
+    return (getattr(env.unwrapped, name),)
+
+
 def batch_and_clock(
     observation: Any, state: Any, episode_start: Any
 ) -> tuple[np.ndarray, bool, np.ndarray]:

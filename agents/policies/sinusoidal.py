@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.policies.env_access import batch_and_clock, env_attribute
+from agents.policies.env_access import batch_and_clock, env_attribute, env_attributes
 
 
 class SinusoidalPolicy:
@@ -52,9 +52,13 @@ class SinusoidalPolicy:
         self.phases = np.array([0.0, math.radians(phase_deg)])
         self.kp, self.kd = float(kp), float(kd)
         self.dt = float(env_attribute(env, "dt"))
-        mechanism = env_attribute(env, "config").mechanism
-        self.torque_limit = float(mechanism.torque_limit)
-        self.no_load_speed = float(mechanism.no_load_speed)
+        # each sub-env's servo (a vector env of vehicles of their own: one per row)
+        mechanisms = [config.mechanism for config in env_attributes(env, "config")]
+        torque = np.array([m.torque_limit for m in mechanisms], dtype=np.float64)
+        speed = np.array([m.no_load_speed for m in mechanisms], dtype=np.float64)
+        same = (torque == torque[0]).all() and (speed == speed[0]).all()
+        self.torque_limit = float(torque[0]) if same else torque[:, None]
+        self.no_load_speed = float(speed[0]) if same else speed[:, None]
         structure = env_attribute(env, "observation_structure")
         self._angle = structure["shaft_angle"]
         self._speed = structure["shaft_velocity"]

@@ -13,18 +13,17 @@ runs, on the env's own code:
 * each committed gait (a PPO policy or the CMA-ES open-loop stroke; one seeded episode):
   the 30-s distance and the electrical cost of transport.
 
-The coefficients live in the shared model (its geometry, its stops' solref, the servo's
-constants), which the native vector env shares between its vehicles; its per-vehicle
-channel carries only the drag and added-mass scales, the voltage and the fin mass. So each
-sample is its own env, and the samples are spread over worker processes.
+Some coefficients live in the MuJoCo model (the stops' solref, the servo's constants, the
+rotor's armature), so each sample is a vehicle of its own: one sub-env of a native vector
+env built with ``configs=`` (:mod:`agents.uncertainty.batch`), all samples of a design
+stepped together, each equal to the single env of its vehicle to the last digit.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -205,27 +204,22 @@ def headline_numbers(config: DuckConfig, gaits: Sequence[tuple[str, str]] = GAIT
     return out
 
 
-def _worker_init() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-
-
-def evaluate_all(design: np.ndarray, workers: int = 2, progress: bool = True,
+def evaluate_all(design: np.ndarray, threads: int | None = None, progress: bool = True,
                  desc: str = "samples") -> list[dict[str, float]]:
-    """:func:`evaluate_sample` of every row of ``design``, in order, over ``workers``
-    processes (1: in this one), with a tqdm bar."""
+    """The headline numbers of every row of ``design``, in order: one native vector env
+    with a sub-env per row (:func:`agents.uncertainty.batch.batch_headline_numbers`; each
+    row's figures equal :func:`evaluate_sample`'s to the last digit), the kernel on
+    ``threads`` threads (default: the CPUs this process may use), with a tqdm bar over the
+    runs' control steps."""
     from tqdm import tqdm
 
-    rows = [tuple(map(float, row)) for row in design]
-    if workers <= 1:
-        _worker_init()
-        iterator: Iterator = map(evaluate_sample, rows)
-        return list(tqdm(iterator, total=len(rows), desc=desc, disable=not progress))
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=_worker_init) as pool:
-        return list(tqdm(pool.imap(evaluate_sample, rows), total=len(rows), desc=desc,
-                         disable=not progress))
+    from agents.uncertainty.batch import batch_headline_numbers
+
+    configs = [config_of(tuple(map(float, row))) for row in design]
+    steps = round(30.0 / 0.02) * (len(DRIVE_PERIODS) + len(GAITS))
+    with tqdm(total=steps, desc=desc, unit="step", disable=not progress) as bar:
+        return batch_headline_numbers(configs, GAITS, DRIVE_PERIODS, num_threads=threads,
+                                      progress=bar.update)
 
 
 # Summaries --------------------------------------------------------------------------

@@ -143,6 +143,8 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
         spaces are the single env's."""
         name = {"observation_space": "single_observation_space",
                 "action_space": "single_action_space"}.get(name, name)
+        if name == "config":  # each sub-env's own vehicle (they may differ: configs=)
+            return tuple(vehicle.config for vehicle in self.batch.vehicles)
         return (getattr(self, name),) * self.num_envs
 
     # Gymnasium vector API ------------------------------------------------------------
