@@ -81,6 +81,11 @@ def register_task(task: Task, env_id: str | None = None, *,
         raise ValueError(f"vehicle must be one of {sorted(TASK_VEHICLES)} (an env version), "
                          f"got {vehicle!r}")
     single, vector = TASK_VEHICLES[vehicle]
+    entry_point = f"duck_env.envs.duck_swim:{single}"
+    if env_id in registry and registry[env_id].entry_point != entry_point:
+        raise ValueError(f"{env_id} is registered on {registry[env_id].entry_point}, not on "
+                         f"vehicle {vehicle}'s {entry_point}: register the task under "
+                         f"another id")
     if env_id not in registry:
         seconds = float(task.episode_seconds)
         register(

@@ -1,6 +1,7 @@
-"""Speed of DuckSwim-v1 beside its references, measured in one process.
+"""Speed of DuckSwim beside its references, measured in one process.
 
-Prints env steps/s of ``duck_env/DuckSwim-v1`` (``--env-id`` for another) under a constant
+Prints env steps/s of ``duck_env.ENV_ID`` (DuckSwim-v2; ``--env-id`` for another, e.g.
+``duck_env/DuckSwim-v1``, whose figures docs/benchmarks.md quotes) under a constant
 action (compiled kernel, and the NumPy backend), raw ``mj_step`` substeps/s of the same
 compiled model with hydrodynamics off (and a control step's worth in one ``mj_step``
 call), a ``DuckSim`` substep with hydrodynamics on, a whole control step's substeps in one

@@ -15,16 +15,15 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-import duck_env
 from agents.evaluation.rollouts import rollout
-from agents.policies.loading import load_policy
+from agents.policies.loading import load_policy, trained_env
 
 STEADY_STEPS = 500  # the last 10 s of 20-ms steps
 OVERRIDE = 0.01  # |action − applied command| above this: the drive capped the command
 
 
 def describe(path: str, seed: int = 0) -> str:
-    env = gym.make(duck_env.ENV_ID_V1)
+    env = gym.make(trained_env(path)[0])
     _, trace = rollout(env, load_policy(path, env), seed=seed, record=True)
     env.close()
     steady = slice(-STEADY_STEPS, None)

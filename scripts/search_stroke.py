@@ -1,7 +1,8 @@
 """Search the best open-loop periodic stroke with CMA-ES (agents.training.open_loop) and
 save it as a policy folder, scored over the benchmark's 10 seeded episodes.
 
-    python scripts/search_stroke.py --out agents/pretrained/cma_stroke_duckswim_v1
+    python scripts/search_stroke.py --env-id duck_env/DuckSwim-v1 \
+        --out agents/pretrained/cma_stroke_duckswim_v1   # the committed v1 stroke
 
 The folder's ``stroke.json`` loads with ``agents.load_policy`` (so ``duck-evaluate
 --policy model:<folder>``, ``scripts/check_vehicle.py --model <folder>`` and

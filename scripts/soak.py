@@ -2,8 +2,8 @@
 
     python scripts/soak.py --steps 1000000 --num-envs 64 --json results/soak.json
 
-Steps the native vector env of ``--env-id`` (default DuckSwim-v1) with half its vehicles
-on uniform random actions and half on bang-bang (±1, switching every 0.1 s), with
+Steps the native vector env of ``--env-id`` (default DuckSwim-v2, ``duck_env.ENV_ID``) with
+half its vehicles on uniform random actions and half on bang-bang (±1, switching every 0.1 s), with
 next-step autoreset, and reports: non-finite observations and rewards (must be 0),
 observations outside the declared bounds (must be 0), divergences, episodes, and the
 process's resident memory at the start and the end (flat means no leak). A benchmark

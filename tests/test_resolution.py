@@ -112,3 +112,34 @@ def test_the_closed_loop_shadow_keeps_the_envs_control_step_and_wrappers():
     np.testing.assert_array_equal(policy.seen.shape, observation.shape)
     assert shadow.unwrapped.render_mode is None
     checked.close()
+
+
+def test_a_diverged_shadow_is_reported_as_under_resolved():
+    """A shadow that diverges stands still; the wrapper says so (``half_step_diverged``)
+    and flags the step under-resolved whatever the distances, so a late divergence cannot
+    read as resolved."""
+    env = ResolutionCheck(duck_env.make(duck_env.ENV_ID_V1, reset_noise_scale=0.0))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.ones(2, np.float32))
+    assert info["half_step_diverged"] is False
+    env._shadow.stepper.outputs.status[0] = 1  # as a divergence flags it
+    _, _, _, _, info = env.step(np.ones(2, np.float32))
+    assert info["half_step_diverged"] is True and info["under_resolved"] is True
+    env.close()
+
+
+def test_check_resolution_reports_the_drive_as_the_convergence_study_does():
+    """``agents.evaluation.resolution.check_resolution`` (duck-train's final check): the
+    paper's drive on v2 is resolved, its change per halving the convergence study's
+    +0.20 % to within the reset noise's effect, and the distances are the episode's."""
+    from agents import SinusoidalPolicy
+    from agents.evaluation.resolution import check_resolution
+
+    env = duck_env.make(duck_env.ENV_ID_V2)
+    policy = SinusoidalPolicy(env, amplitude_deg=60, period_s=1.0)
+    env.close()
+    result = check_resolution(duck_env.ENV_ID_V2, policy, {"reset_noise_scale": 0.0})
+    assert not result.under_resolved and result.diverged == ""
+    assert result.distance == pytest.approx(6.159, abs=2e-3)
+    assert result.change == pytest.approx(0.0020, abs=5e-4)
+    assert "resolved" in result.describe() and "UNDER" not in result.describe()

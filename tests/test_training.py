@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import gymnasium as gym
@@ -76,6 +77,13 @@ def test_smoke_train_save_reload_evaluate(tmp_path, algo, extra):
     assert len(read_eval_log(run_dir / "eval_log.csv")["timesteps"]) >= 2
     assert (run_dir / "eval" / "results.json").exists()
     assert (run_dir / "eval" / "comparison.png").exists()
+    # the gait's half-step check: its two distances and their change, saved and stated
+    resolution = json.loads((run_dir / "eval" / "results.json").read_text())["resolution"]
+    assert np.isfinite([resolution["distance"], resolution["half_step_distance"]]).all()
+    assert resolution["change"] == pytest.approx(
+        (resolution["half_step_distance"] - resolution["distance"])
+        / max(abs(resolution["distance"]), 1e-3))
+    assert "half-step check" in (run_dir / "eval" / "results.md").read_text()
     assert (run_dir / "learning_curve.png").exists()
     assert any((run_dir / "tb").rglob("events.out.tfevents*"))
     if algo in ("sac", "td3"):  # only the newest replay buffer is kept

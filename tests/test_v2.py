@@ -16,7 +16,6 @@ import pytest
 
 import duck_env
 from duck_env import DuckConfig
-from duck_env.vehicle.config import AR2_FITTED_PLATE_LAW
 
 
 def _differences(a, b, prefix: str = "") -> dict[str, tuple]:
@@ -34,8 +33,11 @@ def _differences(a, b, prefix: str = "") -> dict[str, tuple]:
 def test_v2_is_the_current_version():
     """``duck_env.ENV_ID`` (duck-train's, duck-evaluate's, ``duck_env.make``'s default) is
     v2, the highest registered DuckSwim version (Gymnasium points v1's users to it)."""
-    assert duck_env.ENV_ID == duck_env.ENV_ID_V2 == "duck_env/DuckSwim-v2"
     assert duck_env.make().unwrapped.options.config == DuckConfig.v2()
+    assert gym.make("duck_env/DuckSwim-v2").unwrapped.options.config == DuckConfig.v2()
+    from agents.training.config import resolve_config
+
+    assert resolve_config()["env_id"] == "duck_env/DuckSwim-v2"
 
 
 def test_v2s_vehicle_is_v1s_with_the_fitted_plate_law_only():
@@ -46,8 +48,8 @@ def test_v2s_vehicle_is_v1s_with_the_fitted_plate_law_only():
     changed = _differences(DuckConfig(), DuckConfig.v2())
     assert set(changed) == {"mechanism.fin_lift_slope", "mechanism.fin_stall_law"}
     assert DuckConfig().mechanism.fin_stall_law == "cap"
-    for name, value in AR2_FITTED_PLATE_LAW.items():
-        assert getattr(DuckConfig.v2().mechanism, name) == value
+    assert DuckConfig.v2().mechanism.fin_lift_slope == 2.63  # the fit's numbers
+    assert DuckConfig.v2().mechanism.fin_stall_angle == 16.0
     env = gym.make(duck_env.ENV_ID_V2)
     assert env.unwrapped.options.config == DuckConfig.v2()
     assert env.unwrapped.dt == pytest.approx(0.02)
@@ -172,3 +174,59 @@ def test_the_committed_v2_gait_reproduces_its_run_stays_inside_the_vehicle_and_c
     fine = distance_at("model", str(folder), dataclasses.replace(config,
                                                                  timestep=config.timestep / 2))
     assert abs(coarse - fine) / abs(fine) <= 0.02
+
+
+def test_a_dict_config_changes_the_versions_own_vehicle():
+    """``config={...}`` (what a YAML file or ``--env config.*`` gives) changes the named
+    fields of the version's vehicle: on v2 the fitted fin law stays; on v1 v1's; through
+    duck-train's assignments too."""
+    from agents.training.config import resolve_config
+    from agents.training.settings import build_env_kwargs
+
+    changes = {"mechanism": {"torque_limit": 1.5}}
+    for env_id, base in ((duck_env.ENV_ID_V2, DuckConfig.v2()), (duck_env.ENV_ID_V1, DuckConfig())):
+        env = duck_env.make(env_id, config=changes)
+        expected = dataclasses.replace(base, mechanism=dataclasses.replace(
+            base.mechanism, torque_limit=1.5))
+        assert env.unwrapped.options.config == expected
+        env.close()
+    config = resolve_config(assignments=["env_kwargs.config.mechanism.torque_limit=1.5"])
+    env = duck_env.make(config["env_id"], **build_env_kwargs(config["env_kwargs"], single=True))
+    assert env.unwrapped.options.config.mechanism.fin_stall_law == "viterna"
+    env.close()
+    with pytest.raises(ValueError, match="bogus"):
+        build_env_kwargs({"config": {"mechanism": {"bogus": 1.0}}})
+
+
+def test_the_checks_run_the_vehicle_the_models_were_trained_on(tmp_path):
+    """scripts/check_vehicle.py and convergence_study.py (``models_vehicle``): a v2 gait on
+    v2's vehicle, a v1 gait and a stroke searched on v1 on v1's, the v0 gait on v0's, a
+    named version over the models' own, and mixed vehicles refused; ``--env`` changes
+    apply to that vehicle."""
+    from pathlib import Path
+
+    from agents.training.settings import models_vehicle, vehicle_from_assignments
+
+    pretrained = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
+    assert models_vehicle([str(pretrained / "ppo_duckswim_v2")]) == DuckConfig.v2()
+    assert models_vehicle([str(pretrained / "ppo_duckswim_v1"),
+                           str(pretrained / "cma_stroke_duckswim_v1")]) == DuckConfig()
+    assert models_vehicle([str(pretrained / "ppo_duckswim_v0")]) == DuckConfig.v0()
+    assert models_vehicle([]) == DuckConfig()
+    assert models_vehicle([str(pretrained / "ppo_duckswim_v1")], "v2") == DuckConfig.v2()
+    with pytest.raises(ValueError, match="different vehicles"):
+        models_vehicle([str(pretrained / "ppo_duckswim_v1"), str(pretrained / "ppo_duckswim_v2")])
+    changed = vehicle_from_assignments(["config.mechanism.torque_limit=2.0"], DuckConfig.v2())
+    assert changed.mechanism.torque_limit == 2.0
+    assert changed.mechanism.fin_stall_law == "viterna"
+
+
+def test_a_file_or_a_flag_beats_the_vehicles_budget(tmp_path):
+    """The per-vehicle budget is the env's default: a YAML file's total_timesteps wins."""
+    from agents.training.config import resolve_config
+
+    path = tmp_path / "run.yaml"
+    path.write_text("total_timesteps: 12345\n")
+    assert resolve_config(yaml_path=path)["total_timesteps"] == 12345
+    path.write_text("env_id: duck_env/DuckSwim-v1\n")
+    assert resolve_config(yaml_path=path)["total_timesteps"] == 400_000

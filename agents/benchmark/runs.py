@@ -127,6 +127,8 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
             continue
         goal = setting.goal or goal_of(env_id)
         run_assignments = [*setting.assignments, *(assignments or [])]
+        if setting.stop_at_goal:  # timed to the goal of this env's vehicle
+            run_assignments.insert(0, f"stop.distance={goal.at_least}")
         run_dir = out / "runs" / name
         if run_dir.exists():  # a run killed before it was indexed: start it again
             shutil.rmtree(run_dir)

@@ -10,7 +10,6 @@ the CMA-ES stroke) and the task's scripted baseline on the others
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 
 import duck_env
 from agents.evaluation.tasks import judged_by_task
+from agents.policies.loading import trained_env
 
 # the best stroke CMA-ES found (scripts/search_stroke.py; committed)
 CMA_STROKE = Path(__file__).resolve().parents[1] / "pretrained" / "cma_stroke_duckswim_v1"
@@ -81,8 +81,7 @@ def score_baselines(env_ids: list[str], episodes: int = 10,
 
 def searched_env(folder: Path) -> str:
     """The env an open-loop stroke folder was searched on (its stroke.json's record)."""
-    search = json.loads((folder / "stroke.json").read_text()).get("info", {}).get("search", {})
-    return search.get("env_id", duck_env.ENV_ID_V1)
+    return trained_env(folder)[0]
 
 
 def gait_figures(env_id: str, policy: PolicySource, env_kwargs: dict[str, Any],

@@ -67,7 +67,8 @@ class Setting:
     ``start``: ``"clone"`` (a clone of the task's scripted baseline) or another setting's
     name (its run of the same seed's gait), else from scratch; ``select_episodes``: the
     gait is the checkpoint with the most successes over that many validation episodes
-    (:func:`agents.benchmark.task_gaits.select_by_validation`), not the best return."""
+    (:func:`agents.benchmark.task_gaits.select_by_validation`), not the best return;
+    ``stop_at_goal``: each run stops once an evaluation reaches its env's goal distance."""
 
     label: str
     algo: str = "ppo"
@@ -78,6 +79,7 @@ class Setting:
     goal: Goal | None = None
     start: str | None = None
     select_episodes: int | None = None
+    stop_at_goal: bool = False
 
 
 def goal_of(env_id: str) -> Goal:
@@ -100,7 +102,7 @@ SETTINGS: dict[str, Setting] = {
     # the zoo's settings are timed to the threshold only: they need 1 M steps to finish
     # (at most 450k steps: the slowest of five seeds needed 420k)
     "ppo-zoo": Setting("PPO zoo (to the threshold)", "ppo", "zoo",
-                       (f"stop.distance={THRESHOLD}", "total_timesteps=450000")),
+                       ("total_timesteps=450000",), stop_at_goal=True),
     # off-policy: one gradient step per vector step is out of reach of PPO's step budget
     # here, so each gets the same wall-time budget (evaluated often enough to stop near it)
     "sac": Setting("SAC (zoo MuJoCo settings, 150 s)", "sac", None, OFF_POLICY_BUDGET),

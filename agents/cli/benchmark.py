@@ -8,10 +8,10 @@ Examples::
     duck-benchmark --aggregate-only --out results/benchmark   # redo summary and plots
 
 The settings: PPO fast (the default preset) and the zoo's, SAC and TD3 on the forward
-envs of ``--env-ids`` (default DuckSwim-v1); the energy preset on DuckSwim-v1; PPO on
-DuckHeading-v1 from a clone of the steering controller, and on DuckWaypoint-v1 from each
-seed's heading gait (the waypoint setting needs the heading one: list both, or have its
-runs in ``--out`` already).
+envs of ``--env-ids`` (default DuckSwim-v2, ``duck_env.ENV_ID``); the energy preset on
+DuckSwim-v1; PPO on DuckHeading-v1 from a clone of the steering controller, and on
+DuckWaypoint-v1 from each seed's heading gait (the waypoint setting needs the heading one:
+list both, or have its runs in ``--out`` already).
 
 Writes into ``--out``: ``runs.json``, ``raw/<run>.csv`` (one row per evaluation: env steps,
 wall seconds, return, the task's metric: the 30-s distance or the success rate, and the

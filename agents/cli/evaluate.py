@@ -23,6 +23,17 @@ from agents.evaluation.report import baseline_rows, evaluate_and_report, json_sa
 from agents.evaluation.tasks import forward_env_ids
 
 
+def models_env(models: list[str]) -> str:
+    """The forward env the ``models`` were trained on, if they name one and agree; else
+    the current one (``duck_env.ENV_ID``)."""
+    from agents.policies.loading import trained_env
+
+    trained = {trained_env(model)[0] for model in models}
+    if len(trained) == 1 and next(iter(trained)) in forward_env_ids():
+        return trained.pop()
+    return duck_env.ENV_ID
+
+
 def _env_assignments(items: list[str]) -> dict:
     from agents.training.settings import build_env_kwargs, parse_assignment, set_path
 
@@ -58,15 +69,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--reset-noise", type=float, default=None,
                         help="env reset_noise_scale; default 0 for the plain baseline table, "
                              "the env's 0.01 (the training distribution) otherwise")
-    parser.add_argument("--env-id", default=duck_env.ENV_ID,
-                        choices=forward_env_ids(),
-                        help=f"registered env to evaluate on (default {duck_env.ENV_ID}; the "
-                             "committed v1 gaits were trained on duck_env/DuckSwim-v1, "
-                             "the v0 gait on duck_env/DuckSwim-v0)")
+    parser.add_argument("--env-id", default=None, choices=forward_env_ids(),
+                        help="registered env to evaluate on (default: the one the --model "
+                             f"gaits were trained on, if they agree, else {duck_env.ENV_ID})")
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
                         help="env kwarg, e.g. ctrl_cost_weight=0.01 or config.rho=1025")
     args = parser.parse_args(argv)
 
+    if args.env_id is None:
+        args.env_id = models_env(args.model)
     legacy = not (args.policy or args.model or args.out or args.episodes != 1)
     if not legacy:
         specs = list(args.policy) or [

@@ -24,7 +24,8 @@ import duck_env
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="duck-view", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env-id", default=duck_env.ENV_ID, choices=duck_env.ENV_IDS)
+    parser.add_argument("--env-id", default=None, choices=duck_env.ENV_IDS,
+                        help=f"the env (default: the --model's own, else {duck_env.ENV_ID})")
     parser.add_argument("--model", type=Path, default=None, help="a trained policy folder")
     parser.add_argument("--period", type=float, default=1.0, help="baseline t0 (s)")
     parser.add_argument("--amplitude", type=float, default=60.0, help="baseline S0 (degrees)")
@@ -39,7 +40,11 @@ def main(argv: list[str] | None = None) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         parser.error("the viewer needs a display (DISPLAY is unset); run under xvfb-run or "
                      "record a video instead (scripts/record_video.py)")
+    from agents.policies.loading import trained_env
     from agents.rendering.viewer import watch
+
+    if args.env_id is None:
+        args.env_id = trained_env(args.model)[0] if args.model is not None else duck_env.ENV_ID
 
     return watch(args.env_id, args.model, args.period, args.amplitude, args.seed, args.speed,
                  args.frames, args.ui)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import warnings
@@ -259,8 +260,13 @@ def trained_env(folder: str | Path) -> tuple[str, dict]:
     options of its ``env_kwargs`` that shape its observation (an onboard gait's)."""
     config = Path(folder) / "config.yaml"
     if not config.exists():
+        stroke = Path(folder) / STROKE_FILE  # an open-loop stroke records its search's env
+        if stroke.exists():
+            search = json.loads(stroke.read_text()).get("info", {}).get("search", {})
+            return search.get("env_id", duck_env.ENV_ID_V1), {}
         return duck_env.ENV_ID_V1, {}
     loaded = yaml.safe_load(config.read_text()) or {}
     kwargs = loaded.get("env_kwargs") or {}
-    return (loaded.get("env_id", duck_env.ENV_ID_V1),
+    # a config without env_id predates v1 and names DuckSwim-v0 (as _warn_if_other_env)
+    return (loaded.get("env_id", duck_env.ENV_ID_V0),
             {key: kwargs[key] for key in OBSERVATION_OPTIONS if key in kwargs})

@@ -63,12 +63,14 @@ VECTOR_ONLY_KWARGS = VECTOR_ONLY_OPTIONS
 
 
 def build_env_kwargs(env_kwargs: dict[str, Any], *, single: bool = False) -> dict[str, Any]:
-    """``gymnasium.make`` kwargs from the config's (a ``config`` dict becomes a DuckConfig);
-    ``single``: for a single env, without the vector env's own (``num_threads``)."""
+    """``gymnasium.make`` kwargs from the config's; ``single``: for a single env, without
+    the vector env's own (``num_threads``). A ``config`` dict stays a dict: the env applies
+    it to its own version's vehicle (v2's fin law stays v2's); its field names are checked
+    here (``ValueError`` naming an unknown one)."""
     kwargs = {key: value for key, value in (env_kwargs or {}).items()
               if not (single and key in VECTOR_ONLY_KWARGS)}
     if isinstance(kwargs.get("config"), dict):
-        kwargs["config"] = DuckConfig.from_dict(kwargs["config"])
+        DuckConfig.from_dict(kwargs["config"])  # names an unknown field now, not at make
     return kwargs
 
 
@@ -87,23 +89,7 @@ def vehicle_from_assignments(items: list[str], base: DuckConfig | None = None) -
             raise ValueError(f"expected config.<section>.<field>=VALUE, got {text!r}")
         set_path(tree, path, value)
     base = DuckConfig() if base is None else base
-    changes = build_env_kwargs(tree).get("config")
-    if changes is None:
-        return base
-    return _replaced(base, {"config": tree["config"]}["config"])
-
-
-def _replaced(config: Any, changes: dict) -> Any:
-    """``config`` (a dataclass) with the nested ``changes`` applied (checked by its own
-    ``__post_init__``)."""
-    import dataclasses
-
-    fields = {}
-    for key, value in changes.items():
-        current = getattr(config, key)
-        fields[key] = _replaced(current, value) if isinstance(value, dict) \
-            and dataclasses.is_dataclass(current) else value
-    return dataclasses.replace(config, **fields)
+    return DuckConfig.from_dict(tree["config"], base=base) if "config" in tree else base
 
 
 def models_vehicle(models: list[str], name: str | None = None) -> DuckConfig:

@@ -162,7 +162,8 @@ def write_report(out: str | Path, command: str, nominal: dict[str, float],
 How far the headline numbers move when the fin model's coefficients are as uncertain as
 the literature leaves them. Written by `{command}` (every design in one native vector
 env, a sub-env per sample, each equal to the single env of its vehicle to the last digit;
-the kernel on {settings.get('threads') or 'all available'} threads; {samples} Latin-hypercube samples, seed {settings['seed']}, for the bands;
+the kernel on {settings.get('threads') or 'all available'} threads; {samples}
+Latin-hypercube samples, seed {settings['seed']}, for the bands;
 {len(morris_results)} Morris samples, {settings['trajectories']} trajectories of
 {len(FACTORS) + 1}, for the sensitivities; `agents.uncertainty`).
 

@@ -84,7 +84,8 @@ class EnvOptions:
 
     Attributes:
         config: the vehicle (:class:`~duck_env.vehicle.config.DuckConfig`, or a nested dict
-            of its fields as a YAML file gives); default: the version's.
+            of the fields to change on the version's vehicle, as a YAML file gives);
+            default: the version's.
         frame_skip: physics substeps per control step (1 to 2³¹−1); default: v0 4, v1 and v2
             as many as make a 20-ms control step.
         episode_seconds: simulated time (s, > 0) after which the episode is truncated.
@@ -161,8 +162,8 @@ class EnvOptions:
         config = values.get("config")
         if config is None:
             config = version.default_config()
-        elif isinstance(config, Mapping):
-            config = DuckConfig.from_dict(dict(config))
+        elif isinstance(config, Mapping):  # fields changed on the version's own vehicle
+            config = DuckConfig.from_dict(dict(config), base=version.default_config())
         if not isinstance(config, DuckConfig):
             raise ValueError(f"config must be a DuckConfig, got {type(config).__name__}")
         values["config"] = config

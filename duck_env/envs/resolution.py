@@ -13,7 +13,8 @@ through twice as many substeps. ``info`` gains, every step:
   halved, (half − full)/|full| (as ``scripts/stroke_convergence.py`` reports it; a
   distance under :data:`FLOOR` m counts as the floor);
 * ``under_resolved``: ``|resolution_change| > bound`` (default 2 %), once the hull has
-  moved :data:`MIN_DISTANCE`.
+  moved :data:`MIN_DISTANCE`; or the shadow has diverged;
+* ``half_step_diverged``: the shadow diverged (it then stands still; the env runs on).
 
 For an open-loop stroke (commands that do not depend on the state: the paper's drive,
 bang-bang, a Fourier stroke an optimizer searches) the figure is exactly the distance's
@@ -88,13 +89,14 @@ class ResolutionCheck(gym.Wrapper):
         self._substeps = 2 * base._frame_skip
         self._hull = base.sim.index.hull_body
         self._start_x = 0.0
+        self._loop_diverged = False
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         observation, info = self.env.reset(**kwargs)
         stepper = self.env.unwrapped.sim.stepper
         if self._closed_loop is not None:  # the same reset draws, at half the step
             self._loop_observation, _ = self._closed_loop.reset(**kwargs)
-            self._loop_state, self._loop_done = None, False
+            self._loop_state, self._loop_done, self._loop_diverged = None, False, False
             self._loop_start = np.ones(1, dtype=bool)
             start = self._closed_loop.unwrapped.sim.stepper.outputs
             if not (np.array_equal(start.qpos[0], stepper.outputs.qpos[0])
@@ -121,8 +123,12 @@ class ResolutionCheck(gym.Wrapper):
         full = float(stepper.outputs.xpos[0, self._hull, 0]) - self._start_x
         half = float(shadow.outputs.xpos[0, self._hull, 0]) - self._start_x
         change = (half - full) / max(abs(full), FLOOR)
+        shadow_diverged = (self._loop_diverged if self._closed_loop is not None
+                           else bool(shadow.outputs.status[0]))
         info = {**info, "half_step_distance": half, "resolution_change": change,
-                "under_resolved": bool(abs(full) >= MIN_DISTANCE and abs(change) > self.bound)}
+                "half_step_diverged": shadow_diverged,
+                "under_resolved": shadow_diverged or bool(
+                    abs(full) >= MIN_DISTANCE and abs(change) > self.bound)}
         return observation, reward, terminated, truncated, info
 
     def _loop_step(self) -> None:
@@ -134,8 +140,9 @@ class ResolutionCheck(gym.Wrapper):
             self._loop_observation, state=self._loop_state, episode_start=self._loop_start,
             deterministic=True)
         self._loop_start = np.zeros(1, dtype=bool)
-        self._loop_observation, _, terminated, truncated, _ = self._closed_loop.step(action)
+        self._loop_observation, _, terminated, truncated, info = self._closed_loop.step(action)
         self._loop_done = bool(terminated or truncated)
+        self._loop_diverged = self._loop_diverged or bool(info.get("diverged", False))
 
     def close(self) -> None:
         if self._closed_loop is not None:

@@ -18,6 +18,7 @@ fitted to measured aspect-ratio-2 plates (:data:`AR2_FITTED_PLATE_LAW`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field, fields
@@ -497,11 +498,11 @@ class DuckConfig:
         _ = self.hull_mass  # raises if neutral buoyancy is impossible
 
     @classmethod
-    def from_dict(cls, values: dict) -> DuckConfig:
+    def from_dict(cls, values: dict, base: DuckConfig | None = None) -> DuckConfig:
         """A config from a nested dict of fields (``{"rho": 1025, "mechanism":
-        {"torque_limit": 2.0}}``, as a YAML file gives); ``ValueError`` naming unknown
-        fields."""
-        return _from_dict(cls, values, "")
+        {"torque_limit": 2.0}}``, as a YAML file gives), the others ``base``'s (default:
+        ``DuckConfig()``'s); ``ValueError`` naming unknown fields."""
+        return _from_dict(cls, values, "", base)
 
     @classmethod
     def v0(cls) -> DuckConfig:
@@ -570,7 +571,7 @@ class DuckConfig:
         return self.hull_mass + 2 * self.mechanism.shaft_mass + 4 * self.fin_mass
 
 
-def _from_dict(cls: type, values: dict, owner: str):
+def _from_dict(cls: type, values: dict, owner: str, base=None):
     if not isinstance(values, dict):
         raise ValueError(f"{owner or 'config'} must be a mapping of fields, got "
                          f"{type(values).__name__}")
@@ -582,7 +583,8 @@ def _from_dict(cls: type, values: dict, owner: str):
     kwargs = {}
     for key, value in values.items():
         if cls is DuckConfig and key in nested and isinstance(value, dict):
-            value = _from_dict(nested[key], value, key)
+            value = _from_dict(nested[key], value, key,
+                               None if base is None else getattr(base, key))
         kwargs[key] = value
-    return cls(**kwargs)
+    return cls(**kwargs) if base is None else dataclasses.replace(base, **kwargs)
 
