@@ -230,3 +230,29 @@ def test_a_file_or_a_flag_beats_the_vehicles_budget(tmp_path):
     assert resolve_config(yaml_path=path)["total_timesteps"] == 12345
     path.write_text("env_id: duck_env/DuckSwim-v1\n")
     assert resolve_config(yaml_path=path)["total_timesteps"] == 400_000
+
+
+def test_register_task_refuses_an_id_already_on_another_vehicle():
+    """Registering a task id again on another vehicle raises instead of silently keeping
+    the first registration; the same call again is a no-op."""
+    from duck_env.tasks import HoldHeading
+
+    assert duck_env.register_task(HoldHeading()) == duck_env.HEADING_ENV_ID
+    with pytest.raises(ValueError, match="registered on"):
+        duck_env.register_task(HoldHeading(), vehicle=2)
+
+
+def test_duck_evaluate_runs_the_models_on_the_env_they_were_trained_on():
+    """``duck-evaluate --model ...`` without ``--env-id``: the models' own forward env when
+    they agree (the v1 gaits' table is v1's), the current env otherwise."""
+    from pathlib import Path
+
+    from agents.cli.evaluate import models_env
+
+    pretrained = Path(__file__).resolve().parents[1] / "agents" / "pretrained"
+    assert models_env([str(pretrained / "ppo_duckswim_v1"),
+                       str(pretrained / "ppo_duckswim_v1_energy")]) == duck_env.ENV_ID_V1
+    assert models_env([str(pretrained / "ppo_duckswim_v2")]) == duck_env.ENV_ID_V2
+    assert models_env([]) == duck_env.ENV_ID
+    assert models_env([str(pretrained / "ppo_duckswim_v1"),
+                       str(pretrained / "ppo_duckswim_v2")]) == duck_env.ENV_ID
