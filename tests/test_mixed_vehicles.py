@@ -94,3 +94,24 @@ def test_configs_is_checked_as_config_is():
     venv = make(num_envs=2, configs=[{"mechanism": {"torque_limit": 2.0}}, DuckConfig.v2()])
     assert venv.unwrapped.batch.vehicles[0].config.mechanism.torque_limit == 2.0
     venv.close()
+
+
+def test_each_sub_envs_servo_reaches_the_drive_and_sb3s_adapter():
+    """``get_attr("config")`` gives each sub-env's vehicle, through SB3's adapter too, so
+    the paper's drive compensates each servo's own back-EMF; asked about fewer rows than
+    it drives, it refuses rather than broadcast one servo's constants over the others."""
+    from agents import SinusoidalPolicy
+    from agents.training.native_vec_env import DuckSwimSB3VecEnv
+
+    configs = _vehicles()
+    sb3 = DuckSwimSB3VecEnv(3, duck_env.ENV_ID, configs=configs)
+    assert [c.mechanism.torque_limit for c in sb3.get_attr("config")] == \
+        [c.mechanism.torque_limit for c in configs]
+    policy = SinusoidalPolicy(sb3, amplitude_deg=60, period_s=1.0)
+    assert np.array_equal(np.ravel(policy.torque_limit),
+                          [c.mechanism.torque_limit for c in configs])
+    observations = sb3.reset()
+    assert policy.predict(observations)[0].shape == (3, 2)
+    with pytest.raises(ValueError, match="3 vehicles"):
+        policy.predict(observations[0])
+    sb3.close()

@@ -256,3 +256,23 @@ def test_duck_evaluate_runs_the_models_on_the_env_they_were_trained_on():
     assert models_env([]) == duck_env.ENV_ID
     assert models_env([str(pretrained / "ppo_duckswim_v1"),
                        str(pretrained / "ppo_duckswim_v2")]) == duck_env.ENV_ID
+
+
+def test_a_checkpoint_names_the_env_of_its_run(tmp_path):
+    """``trained_env`` (duck-evaluate's and duck-view's default env, the checks' vehicle)
+    finds a checkpoint's run config as ``load_policy`` does, one folder up; a folder that
+    records no env is not taken for a v1 gait by duck-evaluate."""
+    from agents.cli.evaluate import models_env
+    from agents.policies.loading import trained_env
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "config.yaml").write_text("env_id: duck_env/DuckSwim-v2\n")
+    checkpoint = run / "checkpoints" / "rl_model_1_steps.zip"
+    checkpoint.write_bytes(b"")
+    assert trained_env(checkpoint)[0] == duck_env.ENV_ID_V2
+    assert models_env([str(checkpoint)]) == duck_env.ENV_ID_V2
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "model.zip").write_bytes(b"")
+    assert models_env([str(bare)]) == duck_env.ENV_ID

@@ -126,9 +126,11 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
         if name in done:
             continue
         goal = setting.goal or goal_of(env_id)
-        run_assignments = [*setting.assignments, *(assignments or [])]
-        if setting.stop_at_goal:  # timed to the goal of this env's vehicle
-            run_assignments.insert(0, f"stop.distance={goal.at_least}")
+        # timed to this env's goal distance (a setting that stops at the goal)
+        extra = [f"stop.distance={goal.at_least}"] if setting.stop_at_goal \
+            and goal.unit == "m" else []
+        extra += list(assignments or [])
+        run_assignments = [*setting.assignments, *extra]
         run_dir = out / "runs" / name
         if run_dir.exists():  # a run killed before it was indexed: start it again
             shutil.rmtree(run_dir)
@@ -161,7 +163,7 @@ def run_benchmark(settings: list[str], env_ids: list[str], seeds: list[int], out
             "task": task_name(setting, env_id),
             "algo": setting.algo, "preset": config.get("preset"), "env_id": env_id,
             "seed": seed, "setting_assignments": list(setting.assignments),
-            "assignments": list(assignments or []),
+            "assignments": extra,
             "metric": goal.metric, "metric_unit": goal.unit, "threshold": goal.at_least,
             "max_cost_of_transport": goal.max_cost_of_transport, "goal": goal.describe(),
             "raw_csv": str(raw), "env_steps": summary["num_timesteps"],

@@ -28,10 +28,25 @@ def models_env(models: list[str]) -> str:
     the current one (``duck_env.ENV_ID``)."""
     from agents.policies.loading import trained_env
 
-    trained = {trained_env(model)[0] for model in models}
-    if len(trained) == 1 and next(iter(trained)) in forward_env_ids():
+    trained = {trained_env(model)[0] for model in models if _has_record(model)}
+    if len(trained) == 1 and len(models) == len([m for m in models if _has_record(m)]) \
+            and next(iter(trained)) in forward_env_ids():
         return trained.pop()
     return duck_env.ENV_ID
+
+
+def _has_record(model: str) -> bool:
+    """The model's folder records its env (a duck-train config.yaml, or a stroke's
+    stroke.json), as :func:`agents.policies.loading.policy_files` finds it."""
+    from agents.policies.loading import STROKE_FILE, policy_files
+
+    path = Path(model)
+    if (path / STROKE_FILE).exists():
+        return True
+    try:
+        return policy_files(path)[2] is not None
+    except FileNotFoundError:
+        return False
 
 
 def _env_assignments(items: list[str]) -> dict:

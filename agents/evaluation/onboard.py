@@ -24,6 +24,7 @@ import yaml
 import duck_env
 from agents.evaluation.rollouts import rollout
 from agents.evaluation.tasks import judged_by_task, task_rollout
+from agents.policies.loading import trained_env
 from duck_env.envs.options import VECTOR_ONLY_OPTIONS
 from duck_env.sensing import SensorSuite
 from duck_env.vehicle.randomization import Randomization
@@ -56,7 +57,7 @@ def gait_of(folder: str | Path) -> Gait:
     # the run's vector-env options (num_threads) do not apply to the single envs here
     kwargs = {key: value for key, value in (config.get("env_kwargs") or {}).items()
               if key not in VECTOR_ONLY_OPTIONS}
-    return Gait(name, str(folder), config.get("env_id", duck_env.ENV_ID_V1), kwargs)
+    return Gait(name, str(folder), trained_env(folder)[0], kwargs)
 
 
 def condition_kwargs(env_kwargs: dict[str, Any], env_id: str, condition: str,

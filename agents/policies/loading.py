@@ -258,9 +258,14 @@ OBSERVATION_OPTIONS = ("observation_mode", "sensors", "latency", "observation_hi
 def trained_env(folder: str | Path) -> tuple[str, dict]:
     """The env a policy folder was trained on (its config.yaml's ``env_id``) and the
     options of its ``env_kwargs`` that shape its observation (an onboard gait's)."""
-    config = Path(folder) / "config.yaml"
+    path = Path(folder)
+    if path.suffix == ".zip" or path.with_suffix(".zip").exists():  # a model file
+        path = (path if path.suffix == ".zip" else path.with_suffix(".zip")).parent
+    config = path / CONFIG_FILE
+    if not config.exists() and (path.parent / CONFIG_FILE).exists():
+        config = path.parent / CONFIG_FILE  # a checkpoint inside a run folder
     if not config.exists():
-        stroke = Path(folder) / STROKE_FILE  # an open-loop stroke records its search's env
+        stroke = path / STROKE_FILE  # an open-loop stroke records its search's env
         if stroke.exists():
             search = json.loads(stroke.read_text()).get("info", {}).get("search", {})
             return search.get("env_id", duck_env.ENV_ID_V1), {}

@@ -81,6 +81,10 @@ class SinusoidalPolicy:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Actions for one observation (obs_dim,) or a batch (n, obs_dim), and the new clocks."""
         obs, batched, clock = batch_and_clock(observation, state, episode_start)
+        if isinstance(self.torque_limit, np.ndarray) and len(obs) != len(self.torque_limit):
+            raise ValueError(f"this policy drives {len(self.torque_limit)} vehicles with "
+                             f"servos of their own, one observation row each; got "
+                             f"{len(obs)} rows")
         angle_ref, rate_ref = self.reference(clock + 0.5 * self.dt, self.amplitudes(obs))
         torque = self.kp * (angle_ref - obs[:, self._angle]) + self.kd * (
             rate_ref - obs[:, self._speed]

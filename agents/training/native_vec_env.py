@@ -95,9 +95,11 @@ class DuckSwimSB3VecEnv(VecEnv):
         columns = [list(info[k]) for k in keys]
         return [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
 
-    # attribute access: every sub-env shares one DuckSwimVectorEnv
+    # attribute access: every sub-env is one of a DuckSwimVectorEnv (its get_attr is per
+    # sub-env: a vehicle of its own reads its own config)
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [self.venv.get_attr(attr_name)[0]] * len(self._get_indices(indices))
+        values = self.venv.get_attr(attr_name)
+        return [values[i] for i in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         """Set an attribute of the shared vector env. Its options (``episode_seconds``,

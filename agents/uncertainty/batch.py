@@ -110,6 +110,9 @@ def _episode(env: DuckSwimV1VectorEnv, policy: Any, what: str, progress: Progres
     done = diverged = np.zeros(n, dtype=bool)
     step = 0
     while not done.all():
+        if diverged.any():  # (a diverged sub-env terminates at once)
+            raise RuntimeError(f"{what} diverged on the vehicles "
+                               f"{np.flatnonzero(diverged).tolist()}")
         if done.any():  # (every episode has one length: they end on one step)
             raise RuntimeError(f"{what}: the sub-envs' episodes ended on different steps")
         if step % hold == 0:

@@ -289,7 +289,8 @@ class EpisodeViews:
 
     @property
     def config(self) -> DuckConfig:
-        """The vehicle."""
+        """The vehicle (of a vector env with ``configs=``: the first sub-env's;
+        ``get_attr("config")`` gives each one's)."""
         return self.options.config
 
     @property
