@@ -176,3 +176,39 @@ def test_the_batched_study_is_the_single_env_study_to_the_last_digit():
     single = [headline_numbers(config, GAITS[:1]) for config in configs]
     assert batched == single
     assert batched[0] != batched[1]
+
+
+def test_the_v2_study_samples_around_v2s_fitted_law_and_writes_its_own_page(tmp_path):
+    """``duck-uncertainty --vehicle v2``: its factors hold v2's nominal values (the fitted
+    slope 2.63/rad and stall angle 16° inside their ranges), its nominal sample is v2's
+    vehicle exactly, and its page (``uncertainty_v2.md``, its own folder) has a row for its
+    one gait and no energy-goal claim, whose gait it does not have."""
+    pytest.importorskip("SALib")
+    from agents.uncertainty.report import rewrite_report, write_report
+    from agents.uncertainty.study import V2, morris_design, morris_indices
+
+    base = DuckConfig.v2()
+    check_ranges(V2.factors, base)
+    assert config_of(nominal_values(V2.factors, base), V2.factors, base) == base
+    names = [f.fields[0] for f in V2.factors]
+    assert "mechanism.fin_stall_angle" in names and "mechanism.fin_lift_slope" in names
+    keep = {"drive 1 s distance", "drive 2 s distance", "drive 1 s folded", "drive 2 s folded",
+            "PPO default distance", "PPO default CoT"}
+    rng = np.random.default_rng(4)
+    lhs = latin_hypercube(8, seed=0, factors=V2.factors)
+    morris = morris_design(2, seed=0, factors=V2.factors)
+    trim = lambda rows: [{k: v for k, v in row.items() if k in keep} for row in rows]  # noqa: E731
+    lhs_results, morris_results = trim(_synthetic(8, rng)), trim(_synthetic(len(morris), rng))
+    indices = morris_indices(morris, morris_results, seed=0, factors=V2.factors)
+    nominal = trim(_synthetic(2, rng))[1]
+    page = write_report(tmp_path, "duck-uncertainty --vehicle v2", nominal, lhs, lhs_results,
+                        morris, morris_results, indices,
+                        {"samples": 8, "trajectories": 2, "levels": 4, "seed": 0,
+                         "threads": 1}, V2)
+    text = page.read_text()
+    assert page.name == "uncertainty_v2.md" and "(DuckSwim-v2)" in text
+    assert "| PPO default distance (m) |" in text and "PPO energy" not in text
+    assert "energy goal" not in text and "fin stall angle (deg) | 16 |" in text
+    assert (tmp_path / "uncertainty_v2" / "bands.png").stat().st_size > 0
+    page.unlink()
+    assert rewrite_report(tmp_path, V2).read_text() == text

@@ -3,6 +3,7 @@
     duck-uncertainty                         # 64 + 104 vehicles; docs/uncertainty.md
     duck-uncertainty --samples 16 --trajectories 2 --out /tmp/unc
     duck-uncertainty --report-only           # the page again from docs/uncertainty/results.json
+    duck-uncertainty --vehicle v2            # DuckSwim-v2: docs/uncertainty_v2.md
 
 Samples the fin model's uncertain coefficients over their sourced ranges (a seeded Latin
 hypercube for the 5-95 % bands, Morris trajectories for the sensitivities), runs the
@@ -16,6 +17,8 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+
+import numpy as np
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "process may use)")
     parser.add_argument("--out", default="docs", help="folder of uncertainty.md (default docs)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--vehicle", choices=("v1", "v2"), default="v1",
+                        help="the vehicle sampled around and its committed gaits: v1's "
+                             "(default; docs/uncertainty.md) or v2's (docs/uncertainty_v2.md)")
     parser.add_argument("--report-only", action="store_true",
                         help="write the page and plots again from OUT/uncertainty/"
                              "results.json, running nothing")
@@ -48,33 +54,36 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads is not None and args.threads < 1:
         raise SystemExit(f"--threads must be >= 1, got {args.threads}")
     from agents.uncertainty.report import rewrite_report, write_report
+    from agents.uncertainty.study import STUDIES
 
+    study = STUDIES[args.vehicle]
     if args.report_only:
-        print(f"wrote {rewrite_report(args.out)}")
+        print(f"wrote {rewrite_report(args.out, study)}")
         return 0
     from agents.uncertainty.study import (
         check_ranges,
         evaluate_all,
-        evaluate_sample,
         latin_hypercube,
         morris_design,
         morris_indices,
         nominal_values,
     )
 
-    check_ranges()
+    base, factors = study.base(), study.factors
+    check_ranges(factors, base)
     command = shlex.join(["duck-uncertainty", *argv])
     progress = not args.quiet
-    nominal = evaluate_sample(nominal_values())
-    lhs = latin_hypercube(args.samples, args.seed)
-    lhs_results = evaluate_all(lhs, args.threads, progress, "Latin hypercube")
-    morris = morris_design(args.trajectories, args.seed, args.levels)
-    morris_results = evaluate_all(morris, args.threads, progress, "Morris")
-    indices = morris_indices(morris, morris_results, args.seed, args.levels)
+    nominal = evaluate_all(np.array([nominal_values(factors, base)]), args.threads,
+                           progress, "nominal", study)[0]
+    lhs = latin_hypercube(args.samples, args.seed, factors)
+    lhs_results = evaluate_all(lhs, args.threads, progress, "Latin hypercube", study)
+    morris = morris_design(args.trajectories, args.seed, args.levels, factors)
+    morris_results = evaluate_all(morris, args.threads, progress, "Morris", study)
+    indices = morris_indices(morris, morris_results, args.seed, args.levels, factors)
     settings = {"samples": args.samples, "trajectories": args.trajectories,
                 "levels": args.levels, "seed": args.seed, "threads": args.threads}
     page = write_report(args.out, command, nominal, lhs, lhs_results, morris,
-                        morris_results, indices, settings)
+                        morris_results, indices, settings, study)
     print(f"{command}\nwrote {page}")
     return 0
 

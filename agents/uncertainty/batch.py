@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv
+from duck_env.envs.duck_swim_vector import DuckSwimV1VectorEnv, DuckSwimV2VectorEnv
 from duck_env.vehicle.config import DuckConfig
 
 Progress = Callable[[int], Any]  # called with the control steps just run
@@ -28,11 +28,13 @@ Progress = Callable[[int], Any]  # called with the control steps just run
 
 def batch_headline_numbers(configs: Sequence[DuckConfig], gaits: Sequence[tuple[str, Any]],
                            periods: Sequence[float], *, num_threads: int | None = None,
-                           progress: Progress | None = None) -> list[dict[str, float]]:
+                           progress: Progress | None = None,
+                           version: int = 1) -> list[dict[str, float]]:
     """Per vehicle of ``configs``, the headline numbers (the keys of
     :func:`agents.uncertainty.study.headline_numbers`): ``drive <t0> s distance`` (m) and
     ``drive <t0> s folded`` for each of ``periods``; ``<label> distance`` (m) and
     ``<label> CoT`` (J/m, electrical) for each (label, folder) of ``gaits``.
+    ``version``: the env version (1 or 2) whose vector env runs them (the gaits' own).
     ``RuntimeError`` naming the vehicles whose run diverged."""
     from agents.paper.experiment import PAPER_AMPLITUDE_DEG, recovery_folded_fraction
     from agents.policies.loading import load_policy
@@ -44,9 +46,10 @@ def batch_headline_numbers(configs: Sequence[DuckConfig], gaits: Sequence[tuple[
     # one substep at a time, holding each command for a control step, so the fins are
     # read at every substep as the single env's recorder reads them (the same physics:
     # a call of k substeps is k calls of one)
-    env = DuckSwimV1VectorEnv(len(configs), configs=configs, num_threads=num_threads)
-    drives = DuckSwimV1VectorEnv(len(configs), configs=configs, reset_noise_scale=0.0,
-                                 frame_skip=1, num_threads=num_threads)
+    kind = {1: DuckSwimV1VectorEnv, 2: DuckSwimV2VectorEnv}[version]
+    env = kind(len(configs), configs=configs, num_threads=num_threads)
+    drives = kind(len(configs), configs=configs, reset_noise_scale=0.0, frame_skip=1,
+                  num_threads=num_threads)
     try:
         hold = round(env.dt / drives.dt)
         for period in periods:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,8 +60,12 @@ class Factor:
 
     @property
     def nominal(self) -> float:
-        """The value the default vehicle uses (its first field's)."""
-        return float(_get(DuckConfig(), self.fields[0]))
+        """The value v1's vehicle uses (its first field's)."""
+        return self.nominal_on(DuckConfig())
+
+    def nominal_on(self, base: DuckConfig) -> float:
+        """The value the vehicle ``base`` uses (its first field's)."""
+        return float(_get(base, self.fields[0]))
 
 
 def _get(config: Any, path: str) -> Any:
@@ -114,12 +118,69 @@ FACTORS: tuple[Factor, ...] = (
 )
 
 
-def config_of(values: Sequence[float], factors: Sequence[Factor] = FACTORS) -> DuckConfig:
-    """The default vehicle with each factor's fields set to its value; ``ValueError``
-    (the config's own) naming a value out of the config's allowed range."""
+_V2_SLOPE = DuckConfig.v2().mechanism.fin_lift_slope  # 1/rad, the fitted one
+# v2's fin law is fitted: its slope and stall angle are the uncertain coefficients, the
+# rest as v1's (its lift-slope factor is replaced, the stall angle added)
+V2_FACTORS: tuple[Factor, ...] = (
+    FACTORS[0],
+    Factor("fin lift slope (1/rad)", ("mechanism.fin_lift_slope",), 0.95 * _V2_SLOPE,
+           1.16 * _V2_SLOPE,
+           "-5 %: the fit to Pelletier & Mueller's AR-2 plate at 10-15 deg, whose C_L and C_D "
+           "are rounded to 0.05 (+-5 % on C_N there); +16 %: that, and the fin's aspect ratio "
+           "2.5 against the plate's 2, whose lifting-line slopes differ by 11 %"),
+    Factor("fin stall angle (deg)", ("mechanism.fin_stall_angle",), 12.0, 20.0,
+           "16 +- 4 deg: a fitted parameter 4 deg below the AR-2 plate's reported stall "
+           "(20 deg; AR 1 stalls at 25-28 deg, Pelletier & Mueller 2000)"),
+    *FACTORS[2:],
+)
+V2_GAITS = (("PPO default", PRETRAINED / "ppo_duckswim_v2"),)
+
+
+@dataclass(frozen=True)
+class Study:
+    """What one study samples: the vehicle it samples around (``base``), its uncertain
+    coefficients, the committed gaits it runs, its page (``page``: ``<page>.md`` and a
+    folder of that name) and what the page says it leaves out."""
+
+    version: int
+    base: Callable[[], DuckConfig]
+    factors: tuple[Factor, ...]
+    gaits: tuple[tuple[str, Path], ...]
+    page: str
+    not_sampled: str
+
+    @property
+    def outputs(self) -> tuple[tuple[str, str], ...]:
+        """The outputs in the page's order, with their units."""
+        drives = [(f"drive {p:g} s distance", "m") for p in DRIVE_PERIODS] + [
+            (f"drive {p:g} s folded", "share") for p in DRIVE_PERIODS]
+        gaits = [(f"{label} {what}", unit) for label, _ in self.gaits
+                 for what, unit in (("distance", "m"), ("CoT", "J/m"))]
+        return tuple(drives + gaits)
+
+
+_NOT_SAMPLED = ("the shaft and hull added mass (inertia\ncoefficients of a cylinder, known to "
+                "a few per cent), the joints' viscous friction and\nthe stops' damping ratio "
+                "(choices with no measurement, whose effect on these numbers the\nideal-fluid "
+                "energy budget bounds: docs/physics.md).")
+V1 = Study(1, DuckConfig, FACTORS, GAITS, "uncertainty",
+           "Not sampled: the stall angle (it follows from the lift slope and C_D, since the "
+           "normal\nforce is capped at the broadside plate's), " + _NOT_SAMPLED)
+V2 = Study(2, DuckConfig.v2, V2_FACTORS, V2_GAITS, "uncertainty_v2",
+           "The vehicle is DuckSwim-v2's (the fin law fitted to measured AR-2 plates: lift\n"
+           "slope 2.63/rad, Viterna & Corrigan's post-stall force from a 16° stall), the gait\n"
+           "its committed one (v2 has no energy gait or open-loop stroke yet). Not sampled:\n"
+           + _NOT_SAMPLED)
+STUDIES = {"v1": V1, "v2": V2}
+
+
+def config_of(values: Sequence[float], factors: Sequence[Factor] = FACTORS,
+              base: DuckConfig | None = None) -> DuckConfig:
+    """The vehicle ``base`` (default: v1's) with each factor's fields set to its value;
+    ``ValueError`` (the config's own) naming a value out of the config's allowed range."""
     if len(values) != len(factors):
         raise ValueError(f"{len(values)} values for {len(factors)} factors")
-    config = DuckConfig()
+    config = DuckConfig() if base is None else base
     changes: dict[str, dict[str, float]] = {}
     for factor, value in zip(factors, values, strict=True):
         for path in factor.fields:
@@ -205,7 +266,7 @@ def headline_numbers(config: DuckConfig, gaits: Sequence[tuple[str, str]] = GAIT
 
 
 def evaluate_all(design: np.ndarray, threads: int | None = None, progress: bool = True,
-                 desc: str = "samples") -> list[dict[str, float]]:
+                 desc: str = "samples", study: Study = V1) -> list[dict[str, float]]:
     """The headline numbers of every row of ``design``, in order: one native vector env
     with a sub-env per row (:func:`agents.uncertainty.batch.batch_headline_numbers`; each
     row's figures equal :func:`evaluate_sample`'s to the last digit), the kernel on
@@ -215,11 +276,12 @@ def evaluate_all(design: np.ndarray, threads: int | None = None, progress: bool 
 
     from agents.uncertainty.batch import batch_headline_numbers
 
-    configs = [config_of(tuple(map(float, row))) for row in design]
-    steps = round(30.0 / 0.02) * (len(DRIVE_PERIODS) + len(GAITS))
+    configs = [config_of(tuple(map(float, row)), study.factors, study.base())
+               for row in design]
+    steps = round(30.0 / 0.02) * (len(DRIVE_PERIODS) + len(study.gaits))
     with tqdm(total=steps, desc=desc, unit="step", disable=not progress) as bar:
-        return batch_headline_numbers(configs, GAITS, DRIVE_PERIODS, num_threads=threads,
-                                      progress=bar.update)
+        return batch_headline_numbers(configs, study.gaits, DRIVE_PERIODS, num_threads=threads,
+                                      progress=bar.update, version=study.version)
 
 
 # Summaries --------------------------------------------------------------------------
@@ -233,8 +295,8 @@ def bands(results: list[dict[str, float]], low: float = 5.0, high: float = 95.0
             for key, values in _columns(results).items()}
 
 
-def claims(results: list[dict[str, float]], nominal: dict[str, float] | None = None
-           ) -> dict[str, int]:
+def claims(results: list[dict[str, float]], nominal: dict[str, float] | None = None,
+           study: Study = V1) -> dict[str, int]:
     """In how many samples each headline claim holds; with the ``nominal`` vehicle's
     figures, also in how many each gait keeps ``KEEP`` of its nominal distance."""
     columns = _columns(results)
@@ -245,24 +307,25 @@ def claims(results: list[dict[str, float]], nominal: dict[str, float] | None = N
                    columns["PPO default distance"] > drive)),
                f"fins fold ≥ {100 * FOLD_CLAIM:.0f} % of the recovery (t0 = 1 and 2 s)": int(
                    np.sum(folded >= FOLD_CLAIM))}
-    counted[f"the energy gait meets the energy goal (>= {ENERGY_GOAL[0]:g} m at <= "
-            f"{ENERGY_GOAL[1]:g} J/m)"] = int(np.sum(
-                (columns["PPO energy distance"] >= ENERGY_GOAL[0])
-                & (columns["PPO energy CoT"] <= ENERGY_GOAL[1])))
-    for label, _ in (() if nominal is None else GAITS):
+    if "PPO energy distance" in columns:  # (v1's study: v2 has no energy gait yet)
+        counted[f"the energy gait meets the energy goal (>= {ENERGY_GOAL[0]:g} m at <= "
+                f"{ENERGY_GOAL[1]:g} J/m)"] = int(np.sum(
+                    (columns["PPO energy distance"] >= ENERGY_GOAL[0])
+                    & (columns["PPO energy CoT"] <= ENERGY_GOAL[1])))
+    for label, _ in (() if nominal is None else study.gaits):
         key = f"{label} distance"
         counted[f"{label} keeps >= {100 * KEEP:.0f} % of its nominal distance "
                 f"({nominal[key]:.2f} m)"] = int(np.sum(columns[key] >= KEEP * nominal[key]))
-    ranking = gait_ranking(results)
+    ranking = gait_ranking(results, study)
     nominal_order = max(set(ranking), key=ranking.count)
     counted[f"the gaits rank {nominal_order} by distance"] = ranking.count(nominal_order)
     return counted
 
 
-def gait_ranking(results: list[dict[str, float]]) -> list[str]:
+def gait_ranking(results: list[dict[str, float]], study: Study = V1) -> list[str]:
     """Each sample's order of the gaits and the t0 = 1 s drive by distance, fastest
     first (``a > b > c``)."""
-    labels = ["drive 1 s", *(label for label, _ in GAITS)]
+    labels = ["drive 1 s", *(label for label, _ in study.gaits)]
     return [" > ".join(sorted(labels, key=lambda name: -row[f"{name} distance"]))
             for row in results]
 
@@ -298,15 +361,20 @@ def _columns(results: list[dict[str, float]]) -> dict[str, np.ndarray]:
     return columns
 
 
-def nominal_values(factors: Sequence[Factor] = FACTORS) -> list[float]:
-    """Each factor at the default vehicle's value."""
-    return [f.nominal for f in factors]
+def nominal_values(factors: Sequence[Factor] = FACTORS, base: DuckConfig | None = None
+                   ) -> list[float]:
+    """Each factor at the vehicle ``base``'s value (default: v1's)."""
+    base = DuckConfig() if base is None else base
+    return [f.nominal_on(base) for f in factors]
 
 
-def check_ranges(factors: Sequence[Factor] = FACTORS) -> None:
-    """``ValueError`` naming a factor whose range is empty or leaves out its nominal."""
+def check_ranges(factors: Sequence[Factor] = FACTORS, base: DuckConfig | None = None) -> None:
+    """``ValueError`` naming a factor whose range is empty or leaves out its nominal (on
+    ``base``, default v1's vehicle)."""
+    base = DuckConfig() if base is None else base
     for factor in factors:
-        if not (factor.low < factor.high and factor.low - 1e-12 <= factor.nominal
+        nominal = factor.nominal_on(base)
+        if not (factor.low < factor.high and factor.low - 1e-12 <= nominal
                 <= factor.high + 1e-12 and math.isfinite(factor.low)):
             raise ValueError(f"{factor.name}: range [{factor.low}, {factor.high}] must be "
-                             f"increasing and hold the nominal {factor.nominal}")
+                             f"increasing and hold the nominal {nominal}")
