@@ -276,3 +276,22 @@ def test_a_checkpoint_names_the_env_of_its_run(tmp_path):
     bare.mkdir()
     (bare / "model.zip").write_bytes(b"")
     assert models_env([str(bare)]) == duck_env.ENV_ID
+
+
+def test_the_committed_v2_gait_does_not_hang_on_where_it_starts():
+    """Sensitivity to the initial state (scripts/start_sensitivity.py): a start perturbed
+    by 1e-7 (rad, m/s) moves the committed v2 gait's 30-s distance by under 0.5 %, so its
+    resolved figure is a property of the gait, not of one start (the two unresolved v2
+    benchmark seeds move by 3.6-4.9 %)."""
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "scripts"))
+    try:
+        from start_sensitivity import distances
+    finally:
+        sys.path.remove(str(root / "scripts"))
+    base, perturbed = distances(str(root / "agents" / "pretrained" / "ppo_duckswim_v2"),
+                                (0.0, 1e-7))
+    assert base > 9.0 and abs(perturbed / base - 1.0) < 0.005
