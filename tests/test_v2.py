@@ -295,3 +295,36 @@ def test_the_committed_v2_gait_does_not_hang_on_where_it_starts():
     base, perturbed = distances(str(root / "agents" / "pretrained" / "ppo_duckswim_v2"),
                                 (0.0, 1e-7))
     assert base > 9.0 and abs(perturbed / base - 1.0) < 0.005
+
+
+def test_the_v2_open_loop_stroke_reproduces_its_score_and_is_the_step_error_it_is_said_to_be():
+    """``agents/pretrained/cma_stroke_duckswim_v2``: scored as the search scored it (10
+    seeded episodes on v2) it gives its recorded distance; halving the physics step costs
+    it over 10 % while a perturbed start changes nothing (an open-loop stroke has no
+    feedback to tip), which is how README and its own page tell an integration error from
+    sensitivity."""
+    import sys
+    from pathlib import Path
+
+    from agents.benchmark.scoring import gait_figures
+    from agents.paper.convergence import distance_at
+    from agents.policies.loading import trained_env
+
+    root = Path(__file__).resolve().parents[1]
+    folder = root / "agents" / "pretrained" / "cma_stroke_duckswim_v2"
+    recorded = json.loads((folder / "stroke.json").read_text())["info"]["score"]
+    assert trained_env(folder)[0] == duck_env.ENV_ID_V2
+    scored = gait_figures(duck_env.ENV_ID_V2, folder, {}, episodes=10)
+    assert scored["metric"] == pytest.approx(recorded["metric"], rel=1e-9)
+    config = DuckConfig.v2()
+    coarse = distance_at("model", str(folder), config)
+    fine = distance_at("model", str(folder), dataclasses.replace(config,
+                                                                 timestep=config.timestep / 2))
+    assert fine / coarse - 1.0 < -0.10
+    sys.path.insert(0, str(root / "scripts"))
+    try:
+        from start_sensitivity import distances
+    finally:
+        sys.path.remove(str(root / "scripts"))
+    base, perturbed = distances(str(folder), (0.0, 1e-5))
+    assert abs(perturbed / base - 1.0) < 1e-3

@@ -169,7 +169,8 @@ V1 = Study(1, DuckConfig, FACTORS, GAITS, "uncertainty",
 V2 = Study(2, DuckConfig.v2, V2_FACTORS, V2_GAITS, "uncertainty_v2",
            "The vehicle is DuckSwim-v2's (the fin law fitted to measured AR-2 plates: lift\n"
            "slope 2.63/rad, Viterna & Corrigan's post-stall force from a 16° stall), the gait\n"
-           "its committed one (v2 has no energy gait or open-loop stroke yet). Not sampled:\n"
+           "its committed PPO one (v2 has no energy gait yet; its open-loop stroke, off by\n"
+           "12 % at half the step, would band an integration error). Not sampled:\n"
            + _NOT_SAMPLED)
 STUDIES = {"v1": V1, "v2": V2}
 
