@@ -90,7 +90,7 @@ def register_task(task: Task, env_id: str | None = None, *,
         seconds = float(task.episode_seconds)
         register(
             id=env_id,
-            entry_point=f"duck_env.envs.duck_swim:{single}",
+            entry_point=entry_point,
             vector_entry_point=f"duck_env.envs.duck_swim_vector:{vector}",
             kwargs={"task": task, **({} if seconds == 30.0 else {"episode_seconds": seconds}),
                     **options},

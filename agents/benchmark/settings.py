@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 import duck_env
 from agents.evaluation.tasks import judged_by_task
 
-# 1.5 × the paper's faster drive (t0 = 1 s: 5.75 m in 30 s, README), the gait criterion
+# the paper's faster drive on v1 (t0 = 1 s: 5.75 m in 30 s, README); 1.5 × it is v1's goal
 PAPER_DRIVE_DISTANCE = 5.75  # m
-THRESHOLD = 1.5 * PAPER_DRIVE_DISTANCE  # 8.625 m
 # the paper's drive at t0 = 1 s on each env version's vehicle (m in 30 s): v0's swims
 # 1.245 m (docs/v0.md, duck-evaluate --env-id duck_env/DuckSwim-v0), v2's 6.159 m
 # (agents.paper.experiment.run_torque(1.0, config=DuckConfig.v2()); tested)

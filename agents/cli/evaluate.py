@@ -26,27 +26,14 @@ from agents.evaluation.tasks import forward_env_ids
 def models_env(models: list[str]) -> str:
     """The forward env the ``models`` were trained on, if they name one and agree; else
     the current one (``duck_env.ENV_ID``)."""
-    from agents.policies.loading import trained_env
+    from agents.policies.loading import recorded_env
 
-    trained = {trained_env(model)[0] for model in models if _has_record(model)}
-    if len(trained) == 1 and len(models) == len([m for m in models if _has_record(m)]) \
+    recorded = [recorded_env(model) for model in models]
+    trained = {record[0] for record in recorded if record is not None}
+    if recorded and None not in recorded and len(trained) == 1 \
             and next(iter(trained)) in forward_env_ids():
         return trained.pop()
     return duck_env.ENV_ID
-
-
-def _has_record(model: str) -> bool:
-    """The model's folder records its env (a duck-train config.yaml, or a stroke's
-    stroke.json), as :func:`agents.policies.loading.policy_files` finds it."""
-    from agents.policies.loading import STROKE_FILE, policy_files
-
-    path = Path(model)
-    if (path / STROKE_FILE).exists():
-        return True
-    try:
-        return policy_files(path)[2] is not None
-    except FileNotFoundError:
-        return False
 
 
 def _env_assignments(items: list[str]) -> dict:

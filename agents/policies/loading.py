@@ -85,10 +85,14 @@ def policy_files(path: Path) -> tuple[Path, Path | None, Path | None]:
         candidates.insert(0, folder / model.name.replace("rl_model_", "rl_model_vecnormalize_")
                           .replace(".zip", ".pkl"))
     vecnorm = next((c for c in candidates if c.exists()), None)
-    config = folder / CONFIG_FILE
-    if not config.exists() and (folder.parent / CONFIG_FILE).exists():
-        config = folder.parent / CONFIG_FILE  # a checkpoint inside a run folder
-    return model, vecnorm, config if config.exists() else None
+    return model, vecnorm, _config_beside(folder)
+
+
+def _config_beside(folder: Path) -> Path | None:
+    """The run config of a policy in ``folder``: its own, or the run folder's a level up
+    (a checkpoint's); None if neither exists."""
+    return next((c for c in (folder / CONFIG_FILE, folder.parent / CONFIG_FILE)
+                 if c.exists()), None)
 
 
 _PACKAGE = Path(__file__).resolve().parents[1]  # agents/: its committed gaits are trusted
@@ -256,20 +260,27 @@ OBSERVATION_OPTIONS = ("observation_mode", "sensors", "latency", "observation_hi
 
 
 def trained_env(folder: str | Path) -> tuple[str, dict]:
-    """The env a policy folder was trained on (its config.yaml's ``env_id``) and the
-    options of its ``env_kwargs`` that shape its observation (an onboard gait's)."""
+    """The env a policy folder (or model file) was trained on and the options of its
+    ``env_kwargs`` that shape its observation (an onboard gait's), as
+    :func:`recorded_env` reads them; DuckSwim-v1 for a folder that records none."""
+    return recorded_env(folder) or (duck_env.ENV_ID_V1, {})
+
+
+def recorded_env(folder: str | Path) -> tuple[str, dict] | None:
+    """What a policy folder or model file records of its env: its run config's
+    ``env_id`` (found as :func:`policy_files` finds it; a config without one predates v1
+    and names DuckSwim-v0) and observation options, or an open-loop stroke's search env;
+    None if it records neither."""
     path = Path(folder)
-    if path.suffix == ".zip" or path.with_suffix(".zip").exists():  # a model file
-        path = (path if path.suffix == ".zip" else path.with_suffix(".zip")).parent
-    config = path / CONFIG_FILE
-    if not config.exists() and (path.parent / CONFIG_FILE).exists():
-        config = path.parent / CONFIG_FILE  # a checkpoint inside a run folder
-    if not config.exists():
-        stroke = path / STROKE_FILE  # an open-loop stroke records its search's env
-        if stroke.exists():
-            search = json.loads(stroke.read_text()).get("info", {}).get("search", {})
-            return search.get("env_id", duck_env.ENV_ID_V1), {}
-        return duck_env.ENV_ID_V1, {}
+    if path.with_suffix(".zip").exists():  # a model file: its folder holds the record
+        path = path.with_suffix(".zip").parent
+    config = _config_beside(path)
+    if config is None:
+        stroke = path / STROKE_FILE
+        if not stroke.exists():
+            return None
+        search = json.loads(stroke.read_text()).get("info", {}).get("search", {})
+        return search.get("env_id", duck_env.ENV_ID_V1), {}
     loaded = yaml.safe_load(config.read_text()) or {}
     kwargs = loaded.get("env_kwargs") or {}
     # a config without env_id predates v1 and names DuckSwim-v0 (as _warn_if_other_env)

@@ -227,13 +227,6 @@ def morris_design(trajectories: int, seed: int, levels: int = 4,
 _POLICIES: dict[str, Any] = {}
 
 
-def evaluate_sample(values: Sequence[float], gaits: Sequence[tuple[str, str]] = GAITS
-                    ) -> dict[str, float]:
-    """The headline numbers (:func:`headline_numbers`) of the vehicle of one sample's
-    ``values``. A run that diverges raises (its sample is reported, not dropped)."""
-    return headline_numbers(config_of(values), gaits)
-
-
 def headline_numbers(config: DuckConfig, gaits: Sequence[tuple[str, str]] = GAITS
                      ) -> dict[str, float]:
     """The headline numbers of the vehicle ``config``: for the paper's drive at each t0
@@ -270,7 +263,7 @@ def evaluate_all(design: np.ndarray, threads: int | None = None, progress: bool 
                  desc: str = "samples", study: Study = V1) -> list[dict[str, float]]:
     """The headline numbers of every row of ``design``, in order: one native vector env
     with a sub-env per row (:func:`agents.uncertainty.batch.batch_headline_numbers`; each
-    row's figures equal :func:`evaluate_sample`'s to the last digit), the kernel on
+    row's figures equal :func:`headline_numbers`'s of its vehicle to the last digit), the kernel on
     ``threads`` threads (default: the CPUs this process may use), with a tqdm bar over the
     runs' control steps."""
     from tqdm import tqdm

@@ -98,12 +98,9 @@ class DuckSwimVectorEnv(EpisodeViews, VectorEnv):
                 max_episode_steps * self.options.frame_skip * config.timestep))
         if num_threads is None:
             num_threads = min(available_cpus(), int(num_envs)) if num_envs >= 1 else 1
-        if vehicles is None:
-            self.batch = BatchDuckSim(config, num_envs, num_threads=num_threads,
-                                      backend=self.options.backend)
-        else:
-            self.batch = BatchDuckSim(num_sims=num_envs, num_threads=num_threads,
-                                      backend=self.options.backend, configs=vehicles)
+        self.batch = BatchDuckSim(config if vehicles is None else None, num_envs,
+                                  num_threads=num_threads, backend=self.options.backend,
+                                  configs=vehicles)
         self.num_envs, self._frame_skip = int(num_envs), int(self.options.frame_skip)
         self._core = EpisodeCore(self.options, self.version, self.batch.stepper,
                                  self.batch.index, self.batch.rest_qpos(), self.batch.model.nv,

@@ -340,6 +340,8 @@ class NumpyStepper(Stepper):
     def _apply_loads(self, active: list[int]) -> HydroState:
         """The water loads of simulations ``active``, one vectorized pass per vehicle among
         them; their hydrodynamic state, in ``active``'s order."""
+        if len(self.vehicles) == 1:  # one vehicle for all (no grouping per substep)
+            return self._vehicle_loads(0, active)
         groups: dict[int, list[int]] = {}
         for position, i in enumerate(active):
             groups.setdefault(int(self.vehicle_ids[i]), []).append(position)
